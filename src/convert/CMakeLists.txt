@@ -1,0 +1,1 @@
+target_sources(edgevln PRIVATE convert.cpp hf-config.cpp safetensors.cpp tokenizer-copy.cpp)

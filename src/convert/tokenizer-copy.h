@@ -1,0 +1,22 @@
+// Qwen2 tokenizer metadata from the bundle's vocab GGUF into a writer, padded to the model's
+// vocabulary. TEMPORARY: synth.cpp has the same copy in an anonymous namespace; once
+// model/synth.h declares `copy_tokenizer`, the padding part here calls it.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <utility>
+
+namespace edgevln {
+class GgufWriter;
+}
+
+namespace edgevln::convert {
+
+// `extra`: id -> (text, special) for checkpoint-added tokens in padding slots (e.g. StreamVLN's
+// <image>, <memory>); they replace [PADn] there, typed CONTROL or USER_DEFINED.
+void copy_qwen2_tokenizer(GgufWriter& writer, const std::string& vocab_path, uint32_t n_vocab,
+                          const std::map<int64_t, std::pair<std::string, bool>>& extra);
+
+}  // namespace edgevln::convert

@@ -1,0 +1,1 @@
+target_sources(edgevln PRIVATE grids.cpp imatrix.cpp quantize.cpp)
