@@ -5,14 +5,12 @@
 # wall time and peak RSS of each step. Needs ~45 GB of free disk; deletes what it writes.
 #
 #   bench/quantize-8b.sh BUILD_DIR [WORK_DIR]
-# BUILD_DIR holds bin/edgevln (or tests/convert/edgevln-convert-tool until convert/quantize are
-# registered in the main CLI).
+# BUILD_DIR holds bin/edgevln.
 set -euo pipefail
 build=${1:?usage: bench/quantize-8b.sh BUILD_DIR [WORK_DIR]}
 work=${2:-$build/bench-8b}
 root=$(cd "$(dirname "$0")/.." && pwd)
 tool=$build/bin/edgevln
-if ! "$tool" --help 2>/dev/null | grep -q '^ *convert'; then tool=$build/tests/convert/edgevln-convert-tool; fi
 vocab=$root/third_party/llama.cpp/models/ggml-vocab-qwen2.gguf
 gguf_py=$root/third_party/llama.cpp/gguf-py
 python=${EDGEVLN_REFERENCE_PYTHON:-/usr/bin/python3}

@@ -12,6 +12,8 @@ void add_turn_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 void add_benchmark_commands(CLI::App& app);  // episodes, eval, merge, compare, record
 void add_run_command(CLI::App& app);
+void add_convert_command(CLI::App& app);
+void add_quantize_command(CLI::App& app);
 
 // Set by a command whose run found problems it already reported (exit status 1).
 extern int g_exit_status;

@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   edgevln::cli::add_demo_command(app);
   edgevln::cli::add_benchmark_commands(app);
   edgevln::cli::add_run_command(app);
+  edgevln::cli::add_convert_command(app);
+  edgevln::cli::add_quantize_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,1 +1,1 @@
-target_sources(edgevln PRIVATE convert.cpp hf-config.cpp safetensors.cpp tokenizer-copy.cpp)
+target_sources(edgevln PRIVATE convert.cpp hf-config.cpp safetensors.cpp)

@@ -10,7 +10,7 @@
 
 #include "convert/hf-config.h"
 #include "convert/safetensors.h"
-#include "convert/tokenizer-copy.h"
+#include "model/tokenizer-copy.h"
 #include "gguf.h"
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"

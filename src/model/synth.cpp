@@ -12,6 +12,7 @@
 #include "model/gguf-file.h"
 #include "model/gguf-writer.h"
 #include "model/tensor-encode.h"
+#include "model/tokenizer-copy.h"
 
 namespace edgevln {
 
@@ -99,55 +100,6 @@ void write_tensors(GgufWriter& writer, const std::vector<TensorPlan>& plan, uint
   writer.finish();
 }
 
-void copy_tokenizer(GgufWriter& writer, const std::string& vocab_path, uint32_t n_vocab) {
-  GgufFile vocab(vocab_path);
-  if (!vocab.has_key("tokenizer.ggml.tokens"))
-    throw Error(vocab_path + ": missing key 'tokenizer.ggml.tokens' (expected a tokenizer GGUF)");
-  gguf_context* src = vocab.raw();
-  gguf_context* dst = writer.meta();
-  for (int64_t i = 0; i < gguf_get_n_kv(src); ++i) {
-    const std::string key = gguf_get_key(src, i);
-    if (key.rfind("tokenizer.", 0) != 0) continue;
-    if (key == "tokenizer.ggml.tokens" || key == "tokenizer.ggml.token_type") continue;
-    const auto type = gguf_get_kv_type(src, i);
-    if (type == GGUF_TYPE_STRING) {
-      gguf_set_val_str(dst, key.c_str(), gguf_get_val_str(src, i));
-    } else if (type == GGUF_TYPE_UINT32) {
-      gguf_set_val_u32(dst, key.c_str(), gguf_get_val_u32(src, i));
-    } else if (type == GGUF_TYPE_BOOL) {
-      gguf_set_val_bool(dst, key.c_str(), gguf_get_val_bool(src, i));
-    } else if (type == GGUF_TYPE_ARRAY && gguf_get_arr_type(src, i) == GGUF_TYPE_STRING) {
-      std::vector<const char*> items(gguf_get_arr_n(src, i));
-      for (size_t k = 0; k < items.size(); ++k) items[k] = gguf_get_arr_str(src, i, k);
-      gguf_set_arr_str(dst, key.c_str(), items.data(), items.size());
-    }
-  }
-  // The checkpoint's vocabulary is larger than the tokenizer's: pad as Hugging Face's
-  // converter does, with unused [PADn] tokens.
-  const int64_t tokens_id = gguf_find_key(src, "tokenizer.ggml.tokens");
-  const int64_t types_id = gguf_find_key(src, "tokenizer.ggml.token_type");
-  const size_t n_tokens = gguf_get_arr_n(src, tokens_id);
-  if (n_tokens > n_vocab)
-    throw Error(vocab_path + ": tokenizer holds " + std::to_string(n_tokens) +
-                " tokens, more than the model's vocabulary of " + std::to_string(n_vocab));
-  std::vector<std::string> pads;
-  std::vector<const char*> tokens(n_vocab);
-  std::vector<int32_t> types(n_vocab, 5 /* LLAMA_TOKEN_TYPE_UNUSED */);
-  pads.reserve(n_vocab - n_tokens);
-  const auto* src_types = static_cast<const int32_t*>(gguf_get_arr_data(src, types_id));
-  for (size_t k = 0; k < n_vocab; ++k) {
-    if (k < n_tokens) {
-      tokens[k] = gguf_get_arr_str(src, tokens_id, k);
-      types[k] = src_types[k];
-    } else {
-      pads.push_back("[PAD" + std::to_string(k) + "]");
-    }
-  }
-  for (size_t k = n_tokens; k < n_vocab; ++k) tokens[k] = pads[k - n_tokens].c_str();
-  gguf_set_arr_str(dst, "tokenizer.ggml.tokens", tokens.data(), tokens.size());
-  gguf_set_arr_data(dst, "tokenizer.ggml.token_type", GGUF_TYPE_INT32, types.data(), types.size());
-}
-
 std::string recipe(const SynthOptions& o, const char* part) {
   return std::string(part) + ";preset=" + o.preset + ";seed=" + std::to_string(o.seed) +
          ";ffn=" + ggml_type_name(o.ffn_type) + ";weights=" + ggml_type_name(o.weight_type) +
@@ -168,7 +120,7 @@ bool has_recipe(const std::string& path, const std::string& wanted) {
 void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o,
                const ProgressFn& progress) {
   GgufWriter writer(path);
-  copy_tokenizer(writer, o.vocab_path.empty() ? default_vocab_path() : o.vocab_path, s.vocab);
+  copy_qwen2_tokenizer(writer, o.vocab_path.empty() ? default_vocab_path() : o.vocab_path, s.vocab);
   writer.set_string("general.architecture", "qwen2");
   writer.set_string("general.name", "edgevln-synth-" + o.preset);
   writer.set_string("edgevln.synth.recipe", recipe(o, "llm"));

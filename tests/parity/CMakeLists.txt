@@ -19,6 +19,6 @@ set_tests_properties(vision_parity_parity-small vision_parity_parity-384 llm_par
 # Conversion parity (issue 5): random HF checkpoint -> edgevln convert -> PyTorch by HF names.
 add_test(NAME convert_parity
          COMMAND ${EDGEVLN_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/convert_parity.py
-                 ${_parity_args} --convert-tool $<TARGET_FILE:edgevln-convert-tool>
+                 ${_parity_args}
                  --vocab ${EDGEVLN_QWEN2_VOCAB})
 set_tests_properties(convert_parity PROPERTIES LABELS parity)

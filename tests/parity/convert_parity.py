@@ -116,7 +116,6 @@ def cross_check_mapping(mapping, gguf, n_layers, n_vision_layers):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--edgevln", required=True)
-    ap.add_argument("--convert-tool", required=True, help="executable with the convert command")
     ap.add_argument("--gguf-py", required=True)
     ap.add_argument("--vocab", required=True)
     ap.add_argument("--work", required=True)
@@ -128,7 +127,7 @@ def main():
     work = os.path.join(args.work, "convert")
     hf_dir, out = os.path.join(work, "hf"), os.path.join(work, "gguf")
     hf_checkpoint.write_checkpoint(hf_dir, args.vocab, gguf, seed=3)
-    run = subprocess.run([args.convert_tool, "convert", hf_dir, "--out", out, "--type", "f32",
+    run = subprocess.run([args.edgevln, "convert", hf_dir, "--out", out, "--type", "f32",
                           "--vocab", args.vocab, "--print-map"], check=True, capture_output=True,
                          text=True)
     mapping = [tuple(x.strip() for x in line.split(" -> ")) for line in run.stdout.splitlines()

@@ -1,0 +1,21 @@
+// Qwen2 tokenizer metadata from a tokenizer GGUF (the bundle's vocab file) into a writer, padded
+// to the model's vocabulary as Hugging Face's converter does, with unused [PADn] tokens.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <utility>
+
+namespace edgevln {
+class GgufWriter;
+}
+
+namespace edgevln {
+
+// `extra`: id -> (text, special) for checkpoint-added tokens in padding slots (e.g. StreamVLN's
+// <image>, <memory>); they replace [PADn] there, typed CONTROL or USER_DEFINED.
+void copy_qwen2_tokenizer(GgufWriter& writer, const std::string& vocab_path, uint32_t n_vocab,
+                          const std::map<int64_t, std::pair<std::string, bool>>& extra = {});
+
+}  // namespace edgevln
