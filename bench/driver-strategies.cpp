@@ -1,8 +1,12 @@
 // The driver's two strategies side by side on the same backbone and the same recorded frames:
 // amortized step time, decode steps and prefill tokens per generation, frame cache memory,
-// tap cost and pruning ratio. Usage: bench-driver-strategies LLM VISION FRAMES_DIR [REPEATS]
+// tap cost and pruning ratio.
+// Usage: bench-driver-strategies LLM VISION FRAMES_DIR [TAP_LAYER [REPEATS]]
+// The repeats alternate faithful and fast, so that both see the same machine load; each
+// strategy's median repeat is reported.
 #include <edgevln/edgevln.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -62,7 +66,8 @@ void print(const char* name, const Totals& t) {
 
 int main(int argc, char** argv) {
   if (argc < 4) {
-    std::fprintf(stderr, "usage: %s LLM.gguf VISION.gguf FRAMES_DIR [TAP_LAYER]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s LLM.gguf VISION.gguf FRAMES_DIR [TAP_LAYER [REPEATS]]\n",
+                 argv[0]);
     return 2;
   }
   try {
@@ -71,6 +76,7 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < frames.size(); ++i) observations.push_back(frames.load(i));
     edgevln::LanguageModel::Options llm_options;
     llm_options.tap_layer = argc > 4 ? std::atoi(argv[4]) : -1;
+    const int repeats = std::max(1, argc > 5 ? std::atoi(argv[5]) : 1);
     auto llm = edgevln::LanguageModel::load(argv[1], llm_options);
     auto vision = edgevln::VisionEncoder::load(argv[2]);
     edgevln::DriverOptions options;
@@ -81,14 +87,27 @@ int main(int argc, char** argv) {
     auto faithful_driver = edgevln::Driver::create(*vision, *llm, options);
     options.strategy = edgevln::DriverOptions::Strategy::Fast;
     auto fast_driver = edgevln::Driver::create(*vision, *llm, options);
-    std::printf("%s + %s, %zu frames from %s\n", argv[1], argv[2], frames.size(), argv[3]);
-    const Totals faithful = replay(*faithful_driver, frames, observations);
-    const Totals fast = replay(*fast_driver, frames, observations);
+    std::printf("%s + %s, %zu frames from %s, %d repeats\n", argv[1], argv[2], frames.size(),
+                argv[3], repeats);
+    std::vector<Totals> faithful_runs, fast_runs;
+    for (int r = 0; r < repeats; ++r) {
+      faithful_runs.push_back(replay(*faithful_driver, frames, observations));
+      fast_runs.push_back(replay(*fast_driver, frames, observations));
+    }
+    auto median = [](std::vector<Totals> runs) {
+      std::sort(runs.begin(), runs.end(),
+                [](const Totals& a, const Totals& b) { return a.step_ms < b.step_ms; });
+      return runs[runs.size() / 2];
+    };
+    const Totals faithful = median(faithful_runs), fast = median(fast_runs);
+    bool same = true;
+    for (const auto& run : faithful_runs) same = same && run.actions == faithful.actions;
+    for (const auto& run : fast_runs) same = same && run.actions == faithful.actions;
     print("faithful", faithful);
     print("fast", fast);
-    std::printf("fast/faithful amortized step time: %.3f; same actions: %s\n",
-                fast.step_ms / faithful.step_ms, fast.actions == faithful.actions ? "yes" : "NO");
-    return fast.actions == faithful.actions ? 0 : 1;
+    std::printf("fast/faithful amortized step time (medians): %.3f; same actions: %s\n",
+                fast.step_ms / faithful.step_ms, same ? "yes" : "NO");
+    return same ? 0 : 1;
   } catch (const edgevln::Error& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

@@ -118,6 +118,14 @@ struct Generation {
 };
 
 // The LLM GGUF on llama.cpp, one sequence whose KV cache the caller manages by position.
+// Which positions of a LanguageModel::append keep logits: `count` of them, ending `skip_last`
+// positions before the end. A drafted continuation verified in the same pass needs the rows
+// before its tokens, not the one after its last token.
+struct LogitRows {
+  int count = 1;
+  int skip_last = 0;
+};
+
 class LanguageModel {
  public:
   struct Options {
@@ -140,18 +148,17 @@ class LanguageModel {
   virtual int position() const = 0;
   // Forgets every position >= `position` (the whole cache for 0).
   virtual void truncate(int position) = 0;
-  // Appends segments at the current position, all or nothing. Logits are kept for the last
-  // `logit_rows` positions (to verify a drafted continuation in the same pass).
-  virtual PrefillResult append(const std::vector<Segment>& segments, int logit_rows = 1) = 0;
+  // Appends segments at the current position, all or nothing.
+  virtual PrefillResult append(const std::vector<Segment>& segments, LogitRows rows = {}) = 0;
   virtual PrefillResult append_tokens(const std::vector<int32_t>& tokens) = 0;
   // Greedy decoding from the current logits until a stop token or max_tokens. Every generated
   // token but a final stop token is in the cache afterwards: append that one with what follows.
   virtual Generation generate(int max_tokens, const std::vector<int32_t>& stop_tokens) = 0;
-  // Argmax of the current (last) logits, and the logits themselves (vocabulary size).
+  // Argmax of the last kept logit row, and the row itself (vocabulary size).
   virtual int32_t greedy_token() const = 0;
   virtual std::vector<float> logits() const = 0;
-  // The kept logit rows of the last append or decode step, oldest first; the last row is the
-  // current logits.
+  // The kept logit rows of the last append or decode step, oldest first; logits() and
+  // greedy_token() read the last of them.
   virtual int logit_row_count() const = 0;
   virtual const float* logit_row(int index) const = 0;
   virtual int vocab_size() const = 0;

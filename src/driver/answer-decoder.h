@@ -14,11 +14,15 @@ class AnswerDecoder {
   AnswerDecoder(const LanguageModel& llm, bool constrained, int max_actions);
 
   void begin();  // a new answer
+  // `logits` may be null while the decoder forces a header token (see forced_header_tokens).
   int32_t select(const float* logits) const;
   void accept(int32_t token);
   bool is_stop(int32_t token) const;
 
   const std::vector<int32_t>& header() const { return header_; }
+  // How many leading header tokens are chosen without reading logits (all of them when
+  // constrained: the grammar leaves no choice).
+  size_t forced_header_tokens() const { return constrained_ ? header_.size() : 0; }
   int32_t end_token() const { return end_; }
   // The token ids of a chunk, for drafting.
   std::vector<int32_t> chunk_tokens(const std::vector<Action>& chunk) const;

@@ -1,7 +1,5 @@
 #include "driver/frame-cache.h"
 
-#include "driver/memory-schedule.h"
-
 namespace edgevln {
 
 CachedFrame& FrameCache::put(int step, Image image) {
@@ -16,9 +14,9 @@ CachedFrame* FrameCache::find(int step) {
   return it == frames_.end() ? nullptr : &it->second;
 }
 
-void FrameCache::evict(int now, int memory_frames) {
+void FrameCache::evict(int now, const WindowSchedule& schedule) {
   for (auto it = frames_.begin(); it != frames_.end();)
-    it = may_become_memory(it->first, now, memory_frames) ? std::next(it) : frames_.erase(it);
+    it = may_become_memory(it->first, now, schedule) ? std::next(it) : frames_.erase(it);
 }
 
 DriverMemory FrameCache::memory() const {

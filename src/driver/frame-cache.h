@@ -8,6 +8,7 @@
 #include <map>
 #include <vector>
 
+#include "driver/memory-schedule.h"
 #include "prune/cell-geometry.h"
 
 namespace edgevln {
@@ -24,7 +25,7 @@ class FrameCache {
   CachedFrame& put(int step, Image image);
   CachedFrame* find(int step);
   // Drops the frames no window starting at `now` or later can re-inject.
-  void evict(int now, int memory_frames);
+  void evict(int now, const WindowSchedule& schedule);
   void clear() { frames_.clear(); }
   DriverMemory memory() const;
 

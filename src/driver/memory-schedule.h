@@ -10,9 +10,17 @@ namespace edgevln {
 // s is 1.
 std::vector<int> memory_steps(int window_start_step, int memory_frames);
 
-// Whether the frame of `frame_step` can be a memory frame of a window starting at any step
-// >= `now`: with s = t0 / M dividing the frame step, that needs now < (frame_step + 1) * M
-// (frame 0 always).
-bool may_become_memory(int frame_step, int now, int memory_frames);
+struct WindowSchedule {
+  int window_steps = 32;
+  int memory_frames = 8;
+  // The longest chunk the decoder can return, 0 when unbounded. A window opens at the first
+  // call at or after a multiple of window_steps, so at most longest_chunk - 1 steps late.
+  int longest_chunk = 0;
+};
+
+// Whether the frame of `frame_step` is a memory frame of some window that starts at a step
+// >= max(now, frame_step + 1). Exact when the chunk length is bounded; otherwise it only uses
+// that s = t0 / M must divide the frame step (so t0 < (frame_step + 1) * M).
+bool may_become_memory(int frame_step, int now, const WindowSchedule& schedule);
 
 }  // namespace edgevln

@@ -7,9 +7,10 @@
 // forward pass (greedy speculative decoding: rejected positions leave the cache).
 #include <edgevln/edgevln.h>
 
-#include "common/elapsed.h"
-
 #include <deque>
+
+#include "common/elapsed.h"
+#include "common/splitmix64.h"
 
 #include "driver/action-parser.h"
 #include "driver/answer-decoder.h"
@@ -22,13 +23,6 @@
 namespace edgevln {
 
 namespace {
-
-uint64_t splitmix64(uint64_t* state) {
-  uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
 
 class StreamVlnDriver final : public Driver {
  public:
@@ -52,6 +46,7 @@ class StreamVlnDriver final : public Driver {
   DriverOptions options_;
   AnswerDecoder decoder_;
   int grid_ = 0;
+  WindowSchedule schedule_;
 
   std::string instruction_;
   int step_ = 0;
@@ -77,6 +72,8 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
   if (options.window_steps < 1 || options.memory_frames < 0 || options.max_new_tokens < 1)
     throw Error("driver: window_steps and max_new_tokens must be >= 1, memory_frames >= 0");
   while ((grid_ + 1) * (grid_ + 1) <= vision.tokens_per_frame()) ++grid_;
+  schedule_ = {options.window_steps, options.memory_frames,
+               options.constrain_to_actions ? options.max_chunk_actions : 0};
   reset("");
 }
 
@@ -111,21 +108,28 @@ StepResult StreamVlnDriver::step(const Observation& observation) {
   // StreamVLN drops the whole KV cache when the step index reaches a multiple of the window.
   if (step_ > 0 && step_ % options_.window_steps == 0) window_open_ = false;
 
-  const int size = vision_.image_size();
-  CachedFrame& frame = frames_.put(
-      step_, fast() ? resize_bicubic_pil(observation.rgb, size, size) : observation.rgb);
-  if (options_.prune.enabled && observation.has_depth && observation.has_pose) {
-    const auto prune_start = Clock::now();
-    frame.cells = prune::compute_cell_voxels(observation, grid_, options_.prune);
-    frame.has_cells = true;
-    result.timings.prune_ms += ms_since(prune_start);
+  // Only a call frame or a future memory frame is ever encoded; the fast strategy keeps
+  // nothing else, the faithful one keeps every image as StreamVLN does.
+  const bool calls = queue_.empty();
+  const bool memory_candidate = may_become_memory(step_, step_, schedule_);
+  if (!fast() || calls || memory_candidate) {
+    const int size = vision_.image_size();
+    CachedFrame& frame = frames_.put(
+        step_, fast() ? resize_bicubic_pil(observation.rgb, size, size) : observation.rgb);
+    if (memory_candidate && options_.prune.enabled && observation.has_depth &&
+        observation.has_pose) {
+      const auto prune_start = Clock::now();
+      frame.cells = prune::compute_cell_voxels(observation, grid_, options_.prune);
+      frame.has_cells = true;
+      result.timings.prune_ms += ms_since(prune_start);
+    }
   }
 
-  if (queue_.empty()) call_model(step_, result);
+  if (calls) call_model(step_, result);
   result.action = queue_.front();
   queue_.pop_front();
   ++step_;
-  if (fast()) frames_.evict(step_, options_.memory_frames);
+  if (fast()) frames_.evict(step_, schedule_);
   result.timings.total_ms = ms_since(start);
   return result;
 }
@@ -228,7 +232,15 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
     draft.push_back(decoder_.end_token());
     segments.push_back(Segment::from_tokens(draft));
   }
-  const auto prefill = llm_.append(segments, static_cast<int>(draft.size()) + 1);
+  // Row r of the kept logits verifies draft[forced + r]; the header tokens the decoder forces
+  // need none, and nothing needs the row after the last drafted token.
+  const size_t forced = draft.empty() ? 0 : decoder_.forced_header_tokens();
+  const LogitRows rows =
+      draft.empty() ? LogitRows{} : LogitRows{static_cast<int>(draft.size() - forced), 1};
+  auto logits_for = [&](size_t k) {
+    return k < forced ? nullptr : llm_.logit_row(static_cast<int>(k - forced));
+  };
+  const auto prefill = llm_.append(segments, rows);
   result.prefill_tokens = prefill.tokens - static_cast<int>(draft.size());
   result.timings.prefill_ms = prefill.ms;
   result.timings.tap_ms = prefill.tap_ms;
@@ -242,7 +254,7 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
 
   const auto decode_start = Clock::now();
   std::vector<int32_t> answer;
-  int32_t next = decoder_.select(llm_.logit_row(0));
+  int32_t next = decoder_.select(logits_for(0));
   // The draft sits in the cache already: accept its tokens while greedy decoding agrees.
   size_t accepted = 0;
   while (accepted < draft.size() && next == draft[accepted]) {
@@ -250,7 +262,7 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
     answer.push_back(next);
     ++accepted;
     if (decoder_.is_stop(next)) break;
-    next = decoder_.select(llm_.logit_row(static_cast<int>(accepted)));
+    next = decoder_.select(logits_for(accepted));
   }
   result.drafted_tokens = static_cast<int>(draft.size());
   result.accepted_tokens = static_cast<int>(accepted);

@@ -74,7 +74,7 @@ class LlamaLanguageModel final : public LanguageModel {
   std::string detokenize(const std::vector<int32_t>& tokens) const override;
   int position() const override { return position_; }
   void truncate(int position) override;
-  PrefillResult append(const std::vector<Segment>& segments, int logit_rows) override;
+  PrefillResult append(const std::vector<Segment>& segments, LogitRows rows) override;
   PrefillResult append_tokens(const std::vector<int32_t>& tokens) override;
   Generation generate(int max_tokens, const std::vector<int32_t>& stop_tokens) override;
   int32_t greedy_token() const override;
@@ -91,12 +91,12 @@ class LlamaLanguageModel final : public LanguageModel {
     int count = 0;
     bool tap = false;
   };
-  PrefillResult append_pieces(const std::vector<Piece>& pieces, int logit_rows);
+  PrefillResult append_pieces(const std::vector<Piece>& pieces, LogitRows rows);
   void require_room(int count) const;
-  // One llama_decode of at most n_batch rows; logits are kept for rows >= logits_from, and the
-  // rows in `tap_rows` (indices into this chunk) are tapped.
+  // One llama_decode of at most n_batch rows; logits are kept for rows in
+  // [logits_from, logits_end), and the rows in `tap_rows` (indices into this chunk) are tapped.
   void decode_chunk(const int32_t* tokens, const float* embeddings, int count, int logits_from,
-                    const std::vector<int>& tap_rows, PrefillResult* result);
+                    int logits_end, const std::vector<int>& tap_rows, PrefillResult* result);
 
   std::string path_;
   llama_model* model_ = nullptr;
@@ -219,8 +219,8 @@ void LlamaLanguageModel::require_room(int count) const {
 }
 
 void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embeddings, int count,
-                                      int logits_from, const std::vector<int>& tap_rows,
-                                      PrefillResult* result) {
+                                      int logits_from, int logits_end,
+                                      const std::vector<int>& tap_rows, PrefillResult* result) {
   require_room(count);
   llama_batch batch = llama_batch_init(count, embeddings ? n_embd_ : 0, 1);
   batch.n_tokens = count;
@@ -234,7 +234,7 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
     batch.pos[i] = position_ + i;
     batch.n_seq_id[i] = 1;
     batch.seq_id[i][0] = 0;
-    batch.logits[i] = i >= logits_from;
+    batch.logits[i] = i >= logits_from && i < logits_end;
   }
   tap_.rows = tap_rows;
   tap_.sink = &result->tapped;
@@ -246,13 +246,13 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
   position_ += count;
   result->tokens += count;
   result->tapped_rows += static_cast<int>(tap_rows.size());
-  for (int i = std::max(logits_from, 0); i < count; ++i) {
+  for (int i = std::max(logits_from, 0); i < std::min(logits_end, count); ++i) {
     const float* row = llama_get_logits_ith(ctx_, i);
     logit_rows_.insert(logit_rows_.end(), row, row + n_vocab_);
   }
 }
 
-PrefillResult LlamaLanguageModel::append(const std::vector<Segment>& segments, int logit_rows) {
+PrefillResult LlamaLanguageModel::append(const std::vector<Segment>& segments, LogitRows rows) {
   // Text is tokenized per segment, as StreamVLN tokenizes around its image placeholders.
   std::vector<std::vector<int32_t>> tokenized(segments.size());
   std::vector<Piece> pieces;
@@ -279,21 +279,26 @@ PrefillResult LlamaLanguageModel::append(const std::vector<Segment>& segments, i
   // All or nothing: a failed append leaves the cache as it was.
   const int start_position = position_;
   try {
-    return append_pieces(pieces, logit_rows);
+    return append_pieces(pieces, rows);
   } catch (...) {
     if (position_ != start_position) truncate(start_position);
     throw;
   }
 }
 
-PrefillResult LlamaLanguageModel::append_pieces(const std::vector<Piece>& pieces, int logit_rows) {
+PrefillResult LlamaLanguageModel::append_pieces(const std::vector<Piece>& pieces, LogitRows rows) {
   const auto start = Clock::now();
   tap_.ms = 0;
   PrefillResult result;
   int total = 0;
   for (const auto& piece : pieces) total += piece.count;
   require_room(total);  // before any decode: nothing to roll back
-  const int first_logit = total - std::max(1, logit_rows);
+  if (rows.count < 1 || rows.skip_last < 0 || rows.count + rows.skip_last > total)
+    throw Error("language model: logits for " + std::to_string(rows.count) + " rows ending " +
+                std::to_string(rows.skip_last) + " before the end of a " + std::to_string(total) +
+                "-position append");
+  const int first_logit = total - rows.skip_last - rows.count;
+  const int end_logit = total - rows.skip_last;
   logit_rows_.clear();
   int done = 0;
   for (const auto& piece : pieces) {
@@ -304,7 +309,7 @@ PrefillResult LlamaLanguageModel::append_pieces(const std::vector<Piece>& pieces
         for (int i = 0; i < n; ++i) tap_rows.push_back(i);
       decode_chunk(piece.tokens ? piece.tokens + r : nullptr,
                    piece.embeddings ? piece.embeddings + static_cast<size_t>(r) * n_embd_ : nullptr,
-                   n, first_logit - done, tap_rows, &result);
+                   n, first_logit - done, end_logit - done, tap_rows, &result);
       done += n;
     }
   }
@@ -314,7 +319,7 @@ PrefillResult LlamaLanguageModel::append_pieces(const std::vector<Piece>& pieces
 }
 
 PrefillResult LlamaLanguageModel::append_tokens(const std::vector<int32_t>& tokens) {
-  return append({Segment::from_tokens(tokens)}, 1);
+  return append({Segment::from_tokens(tokens)}, LogitRows{});
 }
 
 const float* LlamaLanguageModel::logit_row(int index) const {
@@ -348,7 +353,7 @@ Generation LlamaLanguageModel::generate(int max_tokens, const std::vector<int32_
     if (stop) break;
     PrefillResult ignored;
     logit_rows_.clear();
-    decode_chunk(&token, nullptr, 1, 0, {}, &ignored);
+    decode_chunk(&token, nullptr, 1, 0, 1, {}, &ignored);
     ++generation.decode_steps;
   }
   generation.text = detokenize(generation.tokens);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "common/splitmix64.h"
 #include "gguf.h"
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
@@ -47,11 +48,7 @@ class TensorRng {
     for (unsigned char c : name) state_ = (state_ ^ c) * 0x100000001B3ull;
   }
   float uniform_symmetric() {  // in [-1, 1)
-    state_ += 0x9E3779B97F4A7C15ull;
-    uint64_t z = state_;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    z ^= z >> 31;
+    const uint64_t z = splitmix64(&state_);
     return static_cast<float>(static_cast<double>(z >> 11) * 0x1.0p-52 - 1.0);
   }
 

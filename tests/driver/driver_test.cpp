@@ -4,6 +4,7 @@
 #include <cmath>
 #include <set>
 
+#include "common/splitmix64.h"
 #include "driver/memory-schedule.h"
 #include "test-support.h"
 
@@ -76,10 +77,57 @@ TEST(MemorySchedule, StreamVlnStrideRule) {
   EXPECT_EQ(memory_steps(64, 8), (std::vector<int>{0, 8, 16, 24, 32, 40, 48, 56}));
   EXPECT_EQ(memory_steps(35, 8), (std::vector<int>{0, 4, 8, 12, 16, 20, 24, 28}));  // drifted
   EXPECT_EQ(memory_steps(5, 8), (std::vector<int>{0, 1, 2, 3, 4}));
-  EXPECT_TRUE(may_become_memory(0, 100000, 8));
-  EXPECT_TRUE(may_become_memory(4, 39, 8));   // s = 4 for t0 in 32..39
-  EXPECT_FALSE(may_become_memory(4, 40, 8));  // s >= 5 from then on: 4 is no multiple
-  EXPECT_TRUE(may_become_memory(60, 487, 8));
+}
+
+TEST(MemorySchedule, WhichFramesCanStillBecomeMemory) {
+  const WindowSchedule unbounded{32, 8, 0};
+  EXPECT_TRUE(may_become_memory(0, 100000, unbounded));
+  EXPECT_TRUE(may_become_memory(4, 39, unbounded));   // s = 4 for t0 in 32..39
+  EXPECT_FALSE(may_become_memory(4, 40, unbounded));  // s >= 5 from then on: 4 is no multiple
+  EXPECT_TRUE(may_become_memory(60, 487, unbounded));
+  EXPECT_FALSE(may_become_memory(3, 4, {32, 0, 0}));  // no memory at all
+  // Chunks of at most 4: windows open at 32k..32k+3, so s = 4k exactly.
+  const WindowSchedule chunks4{32, 8, 4};
+  EXPECT_TRUE(may_become_memory(4, 5, chunks4));     // t0 = 32: s = 4
+  EXPECT_FALSE(may_become_memory(5, 6, chunks4));    // s = 4, 8, ...: never a divisor
+  EXPECT_FALSE(may_become_memory(4, 36, chunks4));   // the window of s = 4 has opened
+  EXPECT_TRUE(may_become_memory(8, 40, chunks4));    // t0 = 64: s = 8
+  EXPECT_TRUE(may_become_memory(60, 61, chunks4));   // t0 = 96: s = 12
+  EXPECT_FALSE(may_become_memory(62, 63, chunks4));  // 62 = 2 * 31: no s = 4k divides it
+  // Chunks of up to 10 let a window open at 40 or 41, where s = 5.
+  EXPECT_TRUE(may_become_memory(5, 6, {32, 8, 10}));
+}
+
+// The rule must never drop a frame that a window later re-injects: simulate StreamVLN's
+// window opening over random chunk lengths and check every memory frame was a candidate at
+// every step from its own to its window's start.
+TEST(MemorySchedule, NoMemoryFrameIsEverDropped) {
+  uint64_t state = 7;
+  for (int longest : {1, 3, 4, 6, 9, 0}) {
+    for (int window : {8, 32}) {
+      const WindowSchedule schedule{window, 8, longest};
+      const int cap = longest > 0 ? longest : 12;
+      int queued = 0;
+      bool open = false;
+      for (int step = 0; step < 600; ++step) {
+        if (step > 0 && step % window == 0) open = false;
+        if (queued == 0) {
+          if (!open) {
+            for (int f : memory_steps(step, schedule.memory_frames)) {
+              for (int now = f; now <= step; ++now) {
+                ASSERT_TRUE(may_become_memory(f, now, schedule))
+                    << "frame " << f << " at " << now << ", window " << step << ", longest "
+                    << longest << ", W " << window;
+              }
+            }
+          }
+          open = true;
+          queued = 1 + static_cast<int>(splitmix64(&state) % static_cast<uint64_t>(cap));
+        }
+        --queued;
+      }
+    }
+  }
 }
 
 // The acceptance test of the fast strategy: same actions and tapped features as the faithful

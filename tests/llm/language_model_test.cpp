@@ -92,6 +92,34 @@ TEST(LanguageModel, ActivationsStayFiniteOverAFullWindow) {
   for (float v : prefill.tapped) ASSERT_TRUE(std::isfinite(v));
 }
 
+// The rows kept for verifying a draft are the rows of those positions, whatever the window:
+// a middle window must hold what the full one holds there.
+TEST(LanguageModel, KeptLogitRowsAreThoseOfTheirPositions) {
+  auto llm = tiny_llm();
+  const auto prompt = first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
+  const std::vector<int32_t> draft = {151644, 77091, 198, 76286, 71858, 151645};
+  auto with_draft = prompt;
+  with_draft.push_back(Segment::from_tokens(draft));
+  llm->append(with_draft, LogitRows{7, 0});
+  ASSERT_EQ(llm->logit_row_count(), 7);
+  const int vocab = llm->vocab_size();
+  std::vector<std::vector<float>> full;
+  for (int r = 0; r < 7; ++r) full.emplace_back(llm->logit_row(r), llm->logit_row(r) + vocab);
+  EXPECT_EQ(std::vector<float>(llm->logit_row(6), llm->logit_row(6) + vocab), llm->logits());
+
+  llm->truncate(0);
+  llm->append(with_draft, LogitRows{3, 1});  // positions of draft[2], draft[3], draft[4]
+  ASSERT_EQ(llm->logit_row_count(), 3);
+  for (int r = 0; r < 3; ++r)
+    for (int i = 0; i < vocab; i += 499)
+      EXPECT_NEAR(llm->logit_row(r)[i], full[static_cast<size_t>(r + 3)][i], 1e-4f) << r;
+  EXPECT_THROW(llm->logit_row(3), Error);
+  const int position = llm->position();
+  EXPECT_THROW(llm->append({Segment::from_tokens({1, 2})}, LogitRows{2, 1}), Error);
+  EXPECT_THROW(llm->append({Segment::from_tokens({1, 2})}, LogitRows{0, 0}), Error);
+  EXPECT_EQ(llm->position(), position);
+}
+
 TEST(LanguageModel, BadRequestsAreErrors) {
   EXPECT_THROW(tiny_llm(/*tap_layer=*/4), Error);  // hidden_states[4] is after the final norm
   EXPECT_THROW(tiny_llm(/*tap_layer=*/0), Error);
