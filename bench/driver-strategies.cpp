@@ -16,7 +16,7 @@ namespace {
 
 struct Totals {
   double step_ms = 0, vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0;
-  int steps = 0, generations = 0, decode_steps = 0, prefill_tokens = 0;
+  int steps = 0, generations = 0, decode_steps = 0, prefill_tokens = 0, encodings = 0;
   long tokens_in = 0, tokens_kept = 0;
   size_t peak_cache = 0;
   std::vector<edgevln::Action> actions;
@@ -38,6 +38,7 @@ Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& fram
     t.tap_ms += r.timings.tap_ms;
     t.generations += r.generated;
     t.decode_steps += r.decode_steps;
+    t.encodings += r.frames_encoded;
     t.prefill_tokens += r.prefill_tokens;
     t.tokens_in += r.prune.tokens_in;
     t.tokens_kept += r.prune.tokens_kept;
@@ -50,10 +51,10 @@ Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& fram
 void print(const char* name, const Totals& t) {
   std::printf(
       "%-9s %6.1f ms/step  vision %6.1f  prefill %6.1f  decode %6.1f  prune %5.2f  tap %5.2f"
-      "  | %2d gen, %.2f decode steps/gen, %.1f prefill tokens/gen, cache %.1f MB, pruned %.1f "
-      "%%\n",
+      "  | %2d gen, %d encodings, %.2f decode steps/gen, %.1f prefill tokens/gen, cache %.1f MB, "
+      "pruned %.1f %%\n",
       name, t.step_ms / t.steps, t.vision_ms / t.steps, t.prefill_ms / t.steps,
-      t.decode_ms / t.steps, t.prune_ms / t.steps, t.tap_ms / t.steps, t.generations,
+      t.decode_ms / t.steps, t.prune_ms / t.steps, t.tap_ms / t.steps, t.generations, t.encodings,
       static_cast<double>(t.decode_steps) / t.generations,
       static_cast<double>(t.prefill_tokens) / t.generations,
       static_cast<double>(t.peak_cache) / 1e6,
@@ -80,8 +81,9 @@ int main(int argc, char** argv) {
     auto llm = edgevln::LanguageModel::load(argv[1], llm_options);
     auto vision = edgevln::VisionEncoder::load(argv[2]);
     edgevln::DriverOptions options;
-    options.constrain_to_actions = true;  // random weights: keep answers real action chunks
-    options.max_chunk_actions = 4;
+    // Random weights answer what a trained StreamVLN answers: chunks of exactly 4 actions.
+    options.constrain_to_actions = true;
+    options.min_chunk_actions = options.max_chunk_actions = 4;
     options.tap_layer = llm_options.tap_layer;
     options.strategy = edgevln::DriverOptions::Strategy::Faithful;
     auto faithful_driver = edgevln::Driver::create(*vision, *llm, options);

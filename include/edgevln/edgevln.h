@@ -190,9 +190,11 @@ struct DriverOptions {
   int memory_frames = 8;    // num_history
   int max_new_tokens = 24;  // generation limit per model call
   int tap_layer = -1;  // HF hidden_states index whose current-frame rows are mean-pooled; -1 none
-  // Restrict greedy decoding to StreamVLN's answer grammar: "<|im_start|>assistant\n", 1..max
-  // action tokens, "<|im_end|>". Off = plain greedy over the whole vocabulary.
+  // Restrict greedy decoding to StreamVLN's answer grammar: "<|im_start|>assistant\n",
+  // min..max action tokens, "<|im_end|>". Off = plain greedy over the whole vocabulary.
+  // A trained StreamVLN always answers 4 actions; min = max = 4 makes random weights do so.
   bool constrain_to_actions = false;
+  int min_chunk_actions = 1;
   int max_chunk_actions = 6;
   // The phrase before the current image: "you can see " unless chosen at random (seeded) among
   // StreamVLN's evaluation phrases.
@@ -212,6 +214,7 @@ struct StepResult {
   bool window_start = false;                    // ... and it began a window (memory re-injected)
   std::vector<Action> chunk;                    // the parsed chunk of that call
   std::string text;                             // its generated text
+  int frames_encoded = 0;                       // vision tower runs at this step
   int prefill_tokens = 0;                       // positions appended to the KV cache by the call
   int decode_steps = 0;                         // sequential forward passes after the prefill
   int drafted_tokens = 0, accepted_tokens = 0;  // fast strategy's verified draft

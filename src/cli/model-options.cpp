@@ -22,7 +22,11 @@ void add_model_options(CLI::App* cmd, ModelArgs& a, bool required) {
       ->capture_default_str();
   cmd->add_flag("--constrain", a.driver.constrain_to_actions,
                 "restrict decoding to StreamVLN's answer grammar");
-  cmd->add_option("--max-chunk", a.driver.max_chunk_actions, "actions per chunk with --constrain")
+  cmd->add_option("--min-chunk", a.driver.min_chunk_actions,
+                  "fewest actions per chunk with --constrain")
+      ->capture_default_str();
+  cmd->add_option("--max-chunk", a.driver.max_chunk_actions,
+                  "most actions per chunk with --constrain")
       ->capture_default_str();
   cmd->add_flag("--random-phrase", a.driver.random_image_phrase,
                 "pick the image phrase at random among StreamVLN's evaluation phrases");

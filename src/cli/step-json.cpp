@@ -13,6 +13,7 @@ nlohmann::json step_json(const StepResult& r) {
     j["text"] = r.text;
     j["prefill_tokens"] = r.prefill_tokens;
     j["decode_steps"] = r.decode_steps;
+    j["frames_encoded"] = r.frames_encoded;
     j["drafted_tokens"] = r.drafted_tokens;
     j["accepted_tokens"] = r.accepted_tokens;
     if (r.window_start)

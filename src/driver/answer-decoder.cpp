@@ -14,8 +14,12 @@ int32_t single_token(const LanguageModel& llm, const char* text) {
 }
 }  // namespace
 
-AnswerDecoder::AnswerDecoder(const LanguageModel& llm, bool constrained, int max_actions)
-    : constrained_(constrained), max_actions_(std::max(1, max_actions)), vocab_(llm.vocab_size()) {
+AnswerDecoder::AnswerDecoder(const LanguageModel& llm, bool constrained, int min_actions,
+                             int max_actions)
+    : constrained_(constrained),
+      min_actions_(std::max(1, min_actions)),
+      max_actions_(std::max(min_actions_, max_actions)),
+      vocab_(llm.vocab_size()) {
   header_ = llm.tokenize("<|im_start|>assistant\n");
   action_ids_ = {single_token(llm, "STOP"), single_token(llm, "\xE2\x86\x91"),
                  single_token(llm, "\xE2\x86\x90"), single_token(llm, "\xE2\x86\x92")};
@@ -36,7 +40,7 @@ int32_t AnswerDecoder::select(const float* logits) const {
   int32_t best = action_ids_[0];
   for (int32_t id : action_ids_)
     if (logits[id] > logits[best]) best = id;
-  if (actions_done_ > 0 && logits[end_] > logits[best]) best = end_;
+  if (actions_done_ >= min_actions_ && logits[end_] > logits[best]) best = end_;
   return best;
 }
 

@@ -1,5 +1,5 @@
 // How a StreamVLN answer is decoded: greedy over the whole vocabulary, or greedy restricted to
-// the answer grammar "<|im_start|>assistant\n" (1..max action tokens) "<|im_end|>". Both
+// the answer grammar "<|im_start|>assistant\n" (min..max action tokens) "<|im_end|>". Both
 // strategies of the driver pick every token through this class, so they agree.
 #pragma once
 
@@ -11,7 +11,7 @@ namespace edgevln {
 
 class AnswerDecoder {
  public:
-  AnswerDecoder(const LanguageModel& llm, bool constrained, int max_actions);
+  AnswerDecoder(const LanguageModel& llm, bool constrained, int min_actions, int max_actions);
 
   void begin();  // a new answer
   // `logits` may be null while the decoder forces a header token (see forced_header_tokens).
@@ -29,6 +29,7 @@ class AnswerDecoder {
 
  private:
   bool constrained_;
+  int min_actions_;
   int max_actions_;
   int vocab_;
   std::vector<int32_t> header_;

@@ -65,12 +65,17 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
     : vision_(vision),
       llm_(llm),
       options_(options),
-      decoder_(llm, options.constrain_to_actions, options.max_chunk_actions) {
+      decoder_(llm, options.constrain_to_actions, options.min_chunk_actions,
+               options.max_chunk_actions) {
   if (vision.embedding_dim() != llm.embedding_dim())
     throw Error("driver: the vision file projects to " + std::to_string(vision.embedding_dim()) +
                 " but the LLM's embedding_length is " + std::to_string(llm.embedding_dim()));
   if (options.window_steps < 1 || options.memory_frames < 0 || options.max_new_tokens < 1)
     throw Error("driver: window_steps and max_new_tokens must be >= 1, memory_frames >= 0");
+  if (options.constrain_to_actions &&
+      (options.min_chunk_actions < 1 || options.max_chunk_actions < options.min_chunk_actions))
+    throw Error("driver: chunk lengths " + std::to_string(options.min_chunk_actions) + ".." +
+                std::to_string(options.max_chunk_actions) + ", expected 1 <= min <= max");
   while ((grid_ + 1) * (grid_ + 1) <= vision.tokens_per_frame()) ++grid_;
   schedule_ = {options.window_steps, options.memory_frames,
                options.constrain_to_actions ? options.max_chunk_actions : 0};
@@ -141,6 +146,7 @@ const std::vector<float>& StreamVlnDriver::embedding_of(int step, StepResult& re
   VisionTiming timing;
   auto embedding = vision_.encode(frame->image, &timing);
   result.timings.vision_ms += timing.preprocess_ms + timing.compute_ms;
+  ++result.frames_encoded;
   if (!fast()) {  // StreamVLN re-encodes every image it needs, every time
     scratch_embedding_ = std::move(embedding);
     return scratch_embedding_;

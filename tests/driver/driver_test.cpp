@@ -207,6 +207,29 @@ TEST(Driver, ChunksOfOneToSixActionsAcrossWindowBoundaries) {
   }
 }
 
+// StreamVLN's trained answers are always 4 actions: windows then open exactly at multiples of
+// 32 and every memory frame was a call frame, so the fast strategy encodes each frame once.
+TEST(Driver, FixedChunkLengthKeepsWindowsAligned) {
+  auto models = tiny_models(-1);
+  DriverOptions options;
+  options.constrain_to_actions = true;
+  options.min_chunk_actions = options.max_chunk_actions = 4;
+  options.prune.enabled = false;
+  auto driver = Driver::create(*models.vision, *models.llm, options);
+  int encodings = 0;
+  for (const auto& r : drive(*driver, 70)) {
+    EXPECT_EQ(r.generated, r.step % 4 == 0) << r.step;
+    EXPECT_EQ(r.window_start, r.step % 32 == 0) << r.step;
+    if (r.generated) {
+      EXPECT_EQ(r.chunk.size(), 4u) << r.step;
+    }
+    encodings += r.frames_encoded;
+  }
+  EXPECT_EQ(encodings, 18) << "one encoding per call frame, none for memory";
+  options.min_chunk_actions = 5;
+  EXPECT_THROW(Driver::create(*models.vision, *models.llm, options), Error);
+}
+
 TEST(Driver, DeterministicAndRejectsBadObservations) {
   auto models = tiny_models(-1);
   DriverOptions options;
