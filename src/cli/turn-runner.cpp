@@ -8,8 +8,8 @@
 #include "common/npy.h"
 
 #include "driver/action-parser.h"
+#include "driver/answer-decoder.h"
 #include "driver/streamvln-prompt.h"
-#include "model/inspect.h"
 
 namespace edgevln::cli {
 
@@ -30,11 +30,8 @@ TurnReport run_first_turn(LanguageModel& llm, VisionEncoder& vision, const std::
   report.prompt = first_turn(instruction, memory_blocks, std::move(current_block), tap);
   const auto prefill = llm.append(report.prompt);
   report.first_logits = llm.logits();
-  std::vector<int32_t> stops;
-  for (const auto& token : streamvln_action_tokens())
-    if (std::string(token.text) == "<|im_end|>") stops.push_back(token.id);
-  stops.push_back(151643);  // <|endoftext|>
-  const auto generation = llm.generate(max_tokens, stops);
+  const AnswerDecoder unconstrained(llm, false, 1, 1);
+  const auto generation = llm.generate(max_tokens, unconstrained.stop_tokens());
   report.text = generation.text;
   report.actions = parse_actions(generation.text);
   report.prompt_tokens = prefill.tokens;

@@ -18,6 +18,7 @@ class AnswerDecoder {
   int32_t select(const float* logits) const;
   void accept(int32_t token);
   bool is_stop(int32_t token) const;
+  std::vector<int32_t> stop_tokens() const { return {end_, end_of_text_}; }
 
   const std::vector<int32_t>& header() const { return header_; }
   // How many leading header tokens are chosen without reading logits (all of them when
