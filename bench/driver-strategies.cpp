@@ -1,14 +1,17 @@
 // The driver's two strategies side by side on the same backbone and the same recorded frames:
 // amortized step time, decode steps and prefill tokens per generation, frame cache memory,
 // tap cost and pruning ratio.
-// Usage: bench-driver-strategies LLM VISION FRAMES_DIR [TAP_LAYER [REPEATS]]
+// Usage: bench-driver-strategies LLM VISION FRAMES_DIR [TAP_LAYER [REPEATS [exact]]]
+// (`exact`: F32 KV cache without flash attention, LanguageModel::Options::exact_attention)
 // The repeats alternate faithful and fast, so that both see the same machine load; each
 // strategy's median repeat is reported.
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 
 #include "eval/frame-directory.h"
 
@@ -20,6 +23,7 @@ struct Totals {
   long tokens_in = 0, tokens_kept = 0;
   size_t peak_cache = 0;
   std::vector<edgevln::Action> actions;
+  std::vector<float> margins;  // per step: the call's decision margin (inf without a call)
 };
 
 Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& frames,
@@ -29,6 +33,7 @@ Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& fram
   for (const auto& o : observations) {
     const auto r = driver.step(o);
     t.actions.push_back(r.action);
+    t.margins.push_back(r.decision_margin);
     ++t.steps;
     t.step_ms += r.timings.total_ms;
     t.vision_ms += r.timings.vision_ms;
@@ -67,7 +72,8 @@ void print(const char* name, const Totals& t) {
 
 int main(int argc, char** argv) {
   if (argc < 4) {
-    std::fprintf(stderr, "usage: %s LLM.gguf VISION.gguf FRAMES_DIR [TAP_LAYER [REPEATS]]\n",
+    std::fprintf(stderr,
+                 "usage: %s LLM.gguf VISION.gguf FRAMES_DIR [TAP_LAYER [REPEATS [exact]]]\n",
                  argv[0]);
     return 2;
   }
@@ -78,6 +84,7 @@ int main(int argc, char** argv) {
     edgevln::LanguageModel::Options llm_options;
     llm_options.tap_layer = argc > 4 ? std::atoi(argv[4]) : -1;
     const int repeats = std::max(1, argc > 5 ? std::atoi(argv[5]) : 1);
+    llm_options.exact_attention = argc > 6 && std::string(argv[6]) == "exact";
     auto llm = edgevln::LanguageModel::load(argv[1], llm_options);
     auto vision = edgevln::VisionEncoder::load(argv[2]);
     edgevln::DriverOptions options;
@@ -89,8 +96,8 @@ int main(int argc, char** argv) {
     auto faithful_driver = edgevln::Driver::create(*vision, *llm, options);
     options.strategy = edgevln::DriverOptions::Strategy::Fast;
     auto fast_driver = edgevln::Driver::create(*vision, *llm, options);
-    std::printf("%s + %s, %zu frames from %s, %d repeats\n", argv[1], argv[2], frames.size(),
-                argv[3], repeats);
+    std::printf("%s + %s, %zu frames from %s, %d repeats%s\n", argv[1], argv[2], frames.size(),
+                argv[3], repeats, llm_options.exact_attention ? ", exact attention" : "");
     std::vector<Totals> faithful_runs, fast_runs;
     for (int r = 0; r < repeats; ++r) {
       faithful_runs.push_back(replay(*faithful_driver, frames, observations));
@@ -107,6 +114,17 @@ int main(int argc, char** argv) {
     for (const auto& run : fast_runs) same = same && run.actions == faithful.actions;
     print("faithful", faithful);
     print("fast", fast);
+    // Where the actions part, show how close the greedy decision was: rounding flips near-ties.
+    for (size_t i = 0; i < fast.actions.size() && i < faithful.actions.size(); ++i) {
+      if (fast.actions[i] == faithful.actions[i]) continue;
+      size_t call = i;
+      while (call > 0 && !std::isfinite(faithful.margins[call])) --call;
+      std::printf(
+          "actions part at step %zu (call at step %zu): decision margin %.3g faithful, "
+          "%.3g fast\n",
+          i, call, faithful.margins[call], fast.margins[call]);
+      break;
+    }
     std::printf("fast/faithful amortized step time (medians): %.3f; same actions: %s\n",
                 fast.step_ms / faithful.step_ms, same ? "yes" : "NO");
     return same ? 0 : 1;

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -218,6 +219,10 @@ struct StepResult {
   int prefill_tokens = 0;                       // positions appended to the KV cache by the call
   int decode_steps = 0;                         // sequential forward passes after the prefill
   int drafted_tokens = 0, accepted_tokens = 0;  // fast strategy's verified draft
+  // The call's closest greedy decision: the smallest lead of a chosen token's logit over the
+  // best other allowed token (infinite when the grammar left no choice). Near 0, rounding can
+  // flip the choice.
+  float decision_margin = std::numeric_limits<float>::infinity();
   PruneStats prune;
   StepTimings timings;
   std::vector<float> feature;  // mean of the tapped current-frame rows, when tap_layer >= 1

@@ -1,5 +1,7 @@
 #include "cli/step-json.h"
 
+#include <cmath>
+
 namespace edgevln::cli {
 
 nlohmann::json step_json(const StepResult& r) {
@@ -16,6 +18,7 @@ nlohmann::json step_json(const StepResult& r) {
     j["frames_encoded"] = r.frames_encoded;
     j["drafted_tokens"] = r.drafted_tokens;
     j["accepted_tokens"] = r.accepted_tokens;
+    if (std::isfinite(r.decision_margin)) j["decision_margin"] = r.decision_margin;
     if (r.window_start)
       j["prune"] = {{"tokens_in", r.prune.tokens_in},
                     {"tokens_kept", r.prune.tokens_kept},

@@ -1,6 +1,7 @@
 #include "driver/answer-decoder.h"
 
 #include <algorithm>
+#include <limits>
 
 namespace edgevln {
 
@@ -32,15 +33,27 @@ void AnswerDecoder::begin() {
   actions_done_ = 0;
 }
 
-int32_t AnswerDecoder::select(const float* logits) const {
-  if (!constrained_)
-    return static_cast<int32_t>(std::max_element(logits, logits + vocab_) - logits);
-  if (header_done_ < header_.size()) return header_[header_done_];
-  if (actions_done_ >= max_actions_) return end_;
-  int32_t best = action_ids_[0];
-  for (int32_t id : action_ids_)
-    if (logits[id] > logits[best]) best = id;
-  if (actions_done_ >= min_actions_ && logits[end_] > logits[best]) best = end_;
+int32_t AnswerDecoder::select(const float* logits, float* margin) const {
+  // The best allowed token and how far the runner-up is behind it.
+  int32_t best = -1;
+  float runner_up = -std::numeric_limits<float>::infinity();
+  auto consider = [&](int32_t id) {
+    if (best < 0 || logits[id] > logits[best]) {
+      if (best >= 0) runner_up = logits[best];
+      best = id;
+    } else {
+      runner_up = std::max(runner_up, logits[id]);
+    }
+  };
+  if (!constrained_) {
+    for (int32_t id = 0; id < vocab_; ++id) consider(id);
+  } else {
+    if (header_done_ < header_.size()) return header_[header_done_];
+    if (actions_done_ >= max_actions_) return end_;
+    for (int32_t id : action_ids_) consider(id);
+    if (actions_done_ >= min_actions_) consider(end_);
+  }
+  if (margin) *margin = std::min(*margin, logits[best] - runner_up);
   return best;
 }
 

@@ -14,8 +14,10 @@ class AnswerDecoder {
   AnswerDecoder(const LanguageModel& llm, bool constrained, int min_actions, int max_actions);
 
   void begin();  // a new answer
-  // `logits` may be null while the decoder forces a header token (see forced_header_tokens).
-  int32_t select(const float* logits) const;
+  // The greedy choice among the allowed tokens. `logits` may be null while the decoder forces a
+  // header token (see forced_header_tokens). A real choice lowers `*margin` to the lead of the
+  // chosen logit over the best other allowed one, when given.
+  int32_t select(const float* logits, float* margin = nullptr) const;
   void accept(int32_t token);
   bool is_stop(int32_t token) const;
   std::vector<int32_t> stop_tokens() const { return {end_, end_of_text_}; }

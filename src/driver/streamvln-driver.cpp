@@ -260,7 +260,8 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
 
   const auto decode_start = Clock::now();
   std::vector<int32_t> answer;
-  int32_t next = decoder_.select(logits_for(0));
+  float& margin = result.decision_margin;
+  int32_t next = decoder_.select(logits_for(0), &margin);
   // The draft sits in the cache already: accept its tokens while greedy decoding agrees.
   size_t accepted = 0;
   while (accepted < draft.size() && next == draft[accepted]) {
@@ -268,7 +269,7 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
     answer.push_back(next);
     ++accepted;
     if (decoder_.is_stop(next)) break;
-    next = decoder_.select(logits_for(accepted));
+    next = decoder_.select(logits_for(accepted), &margin);
   }
   result.drafted_tokens = static_cast<int>(draft.size());
   result.accepted_tokens = static_cast<int>(accepted);
@@ -289,7 +290,7 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
       answer.push_back(next);
       llm_.append_tokens({next});
       ++result.decode_steps;
-      next = decoder_.select(llm_.logit_row(llm_.logit_row_count() - 1));
+      next = decoder_.select(llm_.logit_row(llm_.logit_row_count() - 1), &margin);
     }
   }
   result.timings.decode_ms = ms_since(decode_start);

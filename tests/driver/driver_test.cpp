@@ -162,6 +162,11 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
     EXPECT_EQ(actual[t].prune.tokens_kept, expected[t].prune.tokens_kept);
     ASSERT_EQ(actual[t].feature.size(), 256u);
     EXPECT_LT(relative_difference(actual[t].feature, expected[t].feature), 1e-4) << "step " << t;
+    // The same decisions, so the same closest one, up to rounding: the default attention keeps
+    // the KV cache in F16, and batches differ between the strategies (measured: ~2e-3).
+    ASSERT_TRUE(std::isfinite(expected[t].decision_margin)) << "step " << t;
+    EXPECT_GE(expected[t].decision_margin, 0.0f);
+    EXPECT_NEAR(actual[t].decision_margin, expected[t].decision_margin, 1e-2f) << "step " << t;
   }
   EXPECT_GE(windows, 4);
   EXPECT_GT(generations, 20);
