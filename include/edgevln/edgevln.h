@@ -155,6 +155,13 @@ class LanguageModel {
   virtual int logit_row_count() const = 0;
   virtual const float* logit_row(int index) const = 0;
   virtual int vocab_size() const = 0;
+
+  // The cache's contents (every position's keys and values, and position()) as opaque bytes,
+  // and putting them back, so that several drivers can take turns on one model (edgevln
+  // serve): restoring leaves the cache exactly as it was saved. Logits are not included:
+  // append something before reading them. Restoring an empty state empties the cache.
+  virtual std::vector<uint8_t> save_context() const = 0;
+  virtual void restore_context(const std::vector<uint8_t>& state) = 0;
 };
 
 // Voxel-based spatial pruning of re-injected memory tokens (SPEC §4; StreamVLN's paper, not

@@ -6,7 +6,7 @@
 
 #include "cli/commands.h"
 #include "cli/model-options.h"
-#include "cli/step-json.h"
+#include "driver/step-json.h"
 #include "common/atomic-file.h"
 #include "eval/frame-directory.h"
 

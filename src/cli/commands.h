@@ -14,6 +14,7 @@ void add_benchmark_commands(CLI::App& app);  // episodes, eval, merge, compare, 
 void add_run_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
 void add_quantize_command(CLI::App& app);
+void add_serve_command(CLI::App& app);
 
 // Set by a command whose run found problems it already reported (exit status 1).
 extern int g_exit_status;

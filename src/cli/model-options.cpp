@@ -37,8 +37,7 @@ void add_model_options(CLI::App* cmd, ModelArgs& a, bool required) {
       ->capture_default_str();
 }
 
-LoadedBackbone load_backbone(const ModelArgs& a) {
-  if (a.model.empty() || a.vision.empty()) throw Error("--model and --vision are required");
+DriverOptions driver_options(const ModelArgs& a) {
   DriverOptions options = a.driver;
   if (a.strategy == "fast") {
     options.strategy = DriverOptions::Strategy::Fast;
@@ -48,16 +47,27 @@ LoadedBackbone load_backbone(const ModelArgs& a) {
     throw Error("--strategy: expected fast or faithful, got '" + a.strategy + "'");
   }
   options.prune.enabled = !a.no_prune;
+  return options;
+}
+
+LoadedBackbone load_models(const ModelArgs& a) {
+  if (a.model.empty() || a.vision.empty()) throw Error("--model and --vision are required");
   RuntimeOptions runtime;
   runtime.threads = a.threads;
   runtime.gpu_layers = a.gpu_layers;
   runtime.vision_gpu = a.vision_gpu;
   LanguageModel::Options llm_options;
   llm_options.context = a.context;
-  llm_options.tap_layer = options.tap_layer;
+  llm_options.tap_layer = a.driver.tap_layer;
   LoadedBackbone b;
   b.llm = LanguageModel::load(a.model, llm_options, runtime);
   b.vision = VisionEncoder::load(a.vision, runtime);
+  return b;
+}
+
+LoadedBackbone load_backbone(const ModelArgs& a) {
+  const DriverOptions options = driver_options(a);
+  LoadedBackbone b = load_models(a);
   b.driver = Driver::create(*b.vision, *b.llm, options);
   return b;
 }

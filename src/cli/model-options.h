@@ -26,6 +26,11 @@ struct LoadedBackbone {
   std::unique_ptr<LanguageModel> llm;
   std::unique_ptr<Driver> driver;
 };
+// The two models the flags name, without a driver (serve makes one per session).
+LoadedBackbone load_models(const ModelArgs& args);
+// The driver settings the flags name.
+DriverOptions driver_options(const ModelArgs& args);
+// Both models and a driver on them.
 LoadedBackbone load_backbone(const ModelArgs& args);
 
 }  // namespace edgevln::cli

@@ -82,6 +82,8 @@ class LlamaLanguageModel final : public LanguageModel {
   int logit_row_count() const override { return static_cast<int>(logit_rows_.size() / n_vocab_); }
   const float* logit_row(int index) const override;
   int vocab_size() const override { return static_cast<int>(n_vocab_); }
+  std::vector<uint8_t> save_context() const override;
+  void restore_context(const std::vector<uint8_t>& state) override;
 
  private:
   // One piece of the sequence being appended: token ids or embedding rows.
@@ -209,6 +211,33 @@ void LlamaLanguageModel::truncate(int position) {
   }
   position_ = position;
   logit_rows_.clear();
+}
+
+// Layout: position() as 4 little-endian bytes, then llama.cpp's state of sequence 0.
+std::vector<uint8_t> LlamaLanguageModel::save_context() const {
+  const size_t size = llama_state_seq_get_size(ctx_, 0);
+  std::vector<uint8_t> state(4 + size);
+  const auto position = static_cast<uint32_t>(position_);
+  for (size_t i = 0; i < 4; ++i) state[i] = static_cast<uint8_t>(position >> (8 * i));
+  if (llama_state_seq_get_data(ctx_, state.data() + 4, size, 0) != size)
+    throw Error("language model: llama.cpp could not save the context (" + std::to_string(size) +
+                " bytes)");
+  return state;
+}
+
+void LlamaLanguageModel::restore_context(const std::vector<uint8_t>& state) {
+  truncate(0);
+  if (state.empty()) return;
+  uint32_t position = 0;
+  if (state.size() > 4)
+    for (size_t i = 0; i < 4; ++i) position |= static_cast<uint32_t>(state[i]) << (8 * i);
+  if (state.size() <= 4 || position > static_cast<uint32_t>(n_ctx_) ||
+      llama_state_seq_set_data(ctx_, state.data() + 4, state.size() - 4, 0) == 0) {
+    llama_memory_clear(llama_get_memory(ctx_), true);
+    throw Error("language model: cannot restore a context of " + std::to_string(state.size()) +
+                " bytes: it was not saved by save_context() of this model");
+  }
+  position_ = static_cast<int>(position);
 }
 
 void LlamaLanguageModel::require_room(int count) const {

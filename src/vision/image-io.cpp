@@ -1,5 +1,6 @@
 #include "vision/image-io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -10,15 +11,13 @@
 namespace edgevln {
 
 namespace {
-constexpr int kMaxSide = 16384;
-
-void check_dimensions(int width, int height, const std::string& what) {
+void check_dimensions(int width, int height, int max_side, const std::string& what) {
   if (width <= 0 || height <= 0)
     throw Error(what + ": image has zero size (" + std::to_string(width) + "x" +
                 std::to_string(height) + ")");
-  if (width > kMaxSide || height > kMaxSide)
+  if (width > max_side || height > max_side)
     throw Error(what + ": image is " + std::to_string(width) + "x" + std::to_string(height) +
-                ", larger than the " + std::to_string(kMaxSide) + " pixel limit per side");
+                ", larger than the " + std::to_string(max_side) + " pixel limit per side");
 }
 
 void append_bytes(void* context, void* data, int size) {
@@ -27,7 +26,7 @@ void append_bytes(void* context, void* data, int size) {
 }
 }  // namespace
 
-Image decode_image(const std::string& bytes, const std::string& what) {
+Image decode_image(const std::string& bytes, const std::string& what, int max_side) {
   if (bytes.empty()) throw Error(what + ": empty image data");
   if (bytes.size() > static_cast<size_t>(std::numeric_limits<int>::max()))
     throw Error(what + ": image data too large");
@@ -36,7 +35,7 @@ Image decode_image(const std::string& bytes, const std::string& what) {
   int width = 0, height = 0, channels = 0;
   if (!stbi_info_from_memory(data, size, &width, &height, &channels))
     throw Error(what + ": not a decodable JPEG or PNG image (" + stbi_failure_reason() + ")");
-  check_dimensions(width, height, what);
+  check_dimensions(width, height, std::min(max_side, kMaxImageSide), what);
   stbi_uc* pixels = stbi_load_from_memory(data, size, &width, &height, &channels, 3);
   if (!pixels) throw Error(what + ": corrupt image (" + stbi_failure_reason() + ")");
   Image image;
@@ -51,7 +50,7 @@ Image load_image(const std::string& path) {
   return decode_image(read_file(path), path);
 }
 
-DepthImage decode_depth_png_mm(const std::string& bytes, const std::string& what) {
+DepthImage decode_depth_png_mm(const std::string& bytes, const std::string& what, int max_side) {
   if (bytes.empty()) throw Error(what + ": empty depth data");
   const auto* data = reinterpret_cast<const stbi_uc*>(bytes.data());
   const int size =
@@ -60,7 +59,7 @@ DepthImage decode_depth_png_mm(const std::string& bytes, const std::string& what
   if (!stbi_info_from_memory(data, size, &width, &height, &channels) ||
       !stbi_is_16_bit_from_memory(data, size) || channels != 1)
     throw Error(what + ": expected a 16-bit single-channel PNG of depth in millimetres");
-  check_dimensions(width, height, what);
+  check_dimensions(width, height, std::min(max_side, kMaxImageSide), what);
   stbi_us* pixels = stbi_load_16_from_memory(data, size, &width, &height, &channels, 1);
   if (!pixels) throw Error(what + ": corrupt depth PNG (" + stbi_failure_reason() + ")");
   DepthImage depth;

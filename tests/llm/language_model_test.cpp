@@ -62,6 +62,34 @@ TEST(LanguageModel, GreedyGenerationIsDeterministicAndTruncationRestoresState) {
   EXPECT_THROW(llm->greedy_token(), Error);
 }
 
+// A saved context put back after another prompt used the cache continues exactly as if
+// nothing had happened in between (edgevln serve parks sessions this way).
+TEST(LanguageModel, SavedContextRestoresExactly) {
+  auto llm = tiny_llm();
+  llm->append(first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false));
+  const int position = llm->position();
+  const auto saved = llm->save_context();
+  const auto expected = llm->generate(6, {151645}).tokens;
+  const auto expected_logits = llm->logits();
+
+  llm->truncate(0);
+  llm->append(first_turn("Leave the house.", {}, frame_rows(16, 0.7f), false));
+  llm->restore_context(saved);
+  EXPECT_EQ(llm->position(), position);
+  EXPECT_THROW(llm->greedy_token(), Error) << "logits are not part of the context";
+  // The last prompt token is in the cache; re-decoding the first generated token from the
+  // restored cache must give the same continuation bit for bit.
+  llm->append_tokens({expected[0]});
+  const auto rest = llm->generate(5, {151645}).tokens;
+  EXPECT_EQ(rest, std::vector<int32_t>(expected.begin() + 1, expected.end()));
+  EXPECT_EQ(llm->logits(), expected_logits);
+
+  llm->restore_context({});
+  EXPECT_EQ(llm->position(), 0);
+  EXPECT_THROW(llm->restore_context({1, 2, 3, 4, 5, 6}), Error);
+  EXPECT_EQ(llm->position(), 0);
+}
+
 TEST(LanguageModel, TapReturnsTheMarkedRowsFromTheSameForwardPass) {
   auto llm = tiny_llm(/*tap_layer=*/3);
   auto prompt =

@@ -1,6 +1,6 @@
-#include "cli/step-json.h"
+#include "driver/step-json.h"
 
-namespace edgevln::cli {
+namespace edgevln {
 
 nlohmann::json step_json(const StepResult& r) {
   nlohmann::json j = {
@@ -28,4 +28,4 @@ nlohmann::json step_json(const StepResult& r) {
   return j;
 }
 
-}  // namespace edgevln::cli
+}  // namespace edgevln
