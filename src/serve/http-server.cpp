@@ -4,7 +4,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <cmath>
+#include <thread>
 
 #include "common/elapsed.h"
 #include "driver/step-json.h"
@@ -120,6 +122,7 @@ struct Server::Impl {
   SharedBackbone backbone;
   SessionRegistry sessions;
   httplib::Server http;
+  std::atomic<bool> running{false}, stop_requested{false};
 };
 
 template <class F>
@@ -203,7 +206,6 @@ void Server::Impl::eval_vln(const httplib::Request& req, httplib::Response& res)
   if (!fresh && request.reset) {
     session->instruction = require(request.instruction.value_or(options.instruction));
     session->driver->reset(session->instruction);
-    session->steps = 0;
     session->stopped = false;
   } else if (!fresh && request.instruction && *request.instruction != session->instruction) {
     throw HttpError(409, "conflict",
@@ -220,7 +222,6 @@ void Server::Impl::eval_vln(const httplib::Request& req, httplib::Response& res)
     while (remaining > 0 && !session->stopped) {
       const StepResult step = session->driver->step(observation);
       metrics.count_step(step);
-      ++session->steps;
       if (step.generated) {
         for (Action a : step.chunk) actions.push_back(static_cast<int>(a));
         remaining = step.chunk.size();
@@ -260,7 +261,6 @@ void Server::Impl::step_session(const httplib::Request& req, httplib::Response& 
   auto lease = backbone.acquire(session, to_ms(options.queue_timeout_s));
   const StepResult step = session->driver->step(observation);
   metrics.count_step(step);
-  ++session->steps;
   sessions.touch(*session);
   json reply = step_json(step);
   reply["session"] = id;
@@ -345,11 +345,17 @@ int Server::bind() {
   return port;
 }
 
+// httplib's stop() does nothing before its accept loop runs, so a stop() racing with run()
+// either keeps run() from starting the loop or waits until the loop is there to be stopped.
 void Server::run() {
-  impl_->http.listen_after_bind();
+  impl_->running = true;
+  if (!impl_->stop_requested) impl_->http.listen_after_bind();
+  impl_->running = false;
 }
 
 void Server::stop() {
+  impl_->stop_requested = true;
+  while (impl_->running && !impl_->http.is_running()) std::this_thread::yield();
   impl_->http.stop();
 }
 

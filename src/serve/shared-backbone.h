@@ -25,8 +25,7 @@ struct Session {
   std::unique_ptr<Driver> driver;
   std::vector<uint8_t> parked_context;  // guarded by the lease
   std::atomic<size_t> parked_bytes{0};  // its size, readable without the lease
-  int steps = 0;
-  bool stopped = false;  // /eval_vln: a STOP was returned; later requests get [0]
+  bool stopped = false;                 // /eval_vln: a STOP was returned; later requests get [0]
   std::chrono::steady_clock::time_point last_used;
 };
 

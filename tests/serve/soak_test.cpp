@@ -52,5 +52,11 @@ TEST(Soak, ResidentMemoryStaysBounded) {
   std::printf("soak: %d requests (%d after warm-up), VmRSS %.1f MiB -> %.1f MiB (%+.1f MiB)\n",
               kRequests, kRequests - warmup, static_cast<double>(before) / (1 << 20),
               static_cast<double>(after) / (1 << 20), growth_mib);
+#ifdef __SANITIZE_ADDRESS__
+  // ASan holds freed blocks in its quarantine (256 MiB by default), so the resident set grows
+  // without a leak; there its leak checker is the test.
+  std::printf("soak: the %.0f MiB bound is not checked under AddressSanitizer\n", kBoundMiB);
+#else
   EXPECT_LT(growth_mib, kBoundMiB);
+#endif
 }
