@@ -1,8 +1,8 @@
-#include "cli/step-json.h"
+#include "driver/step-json.h"
 
 #include <cmath>
 
-namespace edgevln::cli {
+namespace edgevln {
 
 nlohmann::json step_json(const StepResult& r) {
   nlohmann::json j = {
@@ -32,4 +32,4 @@ nlohmann::json step_json(const StepResult& r) {
   return j;
 }
 
-}  // namespace edgevln::cli
+}  // namespace edgevln
