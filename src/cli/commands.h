@@ -14,6 +14,7 @@ void add_benchmark_commands(CLI::App& app);  // episodes, eval, merge, compare, 
 void add_run_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
 void add_quantize_command(CLI::App& app);
+void add_bench_command(CLI::App& app);  // bench (and its hidden per-configuration child)
 
 // Set by a command whose run found problems it already reported (exit status 1).
 extern int g_exit_status;

@@ -10,9 +10,15 @@ void add_model_options(CLI::App* cmd, ModelArgs& a, bool required) {
     vision->required();
   }
   cmd->add_option("--strategy", a.strategy, "fast | faithful")->capture_default_str();
+  cmd->add_option("--gpu-layers", a.gpu_layers, "LLM layers on the GPU backend");
+  add_driver_options(cmd, a);
+}
+
+void add_driver_options(CLI::App* cmd, ModelArgs& a) {
+  const std::string previous_group = cmd->option_defaults()->get_group();
+  cmd->option_defaults()->group(kDriverOptionsGroup);
   cmd->add_option("--context", a.context, "KV cache tokens")->capture_default_str();
   cmd->add_option("--threads", a.threads, "CPU threads (0 = all)");
-  cmd->add_option("--gpu-layers", a.gpu_layers, "LLM layers on the GPU backend");
   cmd->add_flag("--vision-gpu", a.vision_gpu, "run the vision tower on the GPU backend");
   cmd->add_option("--tap-layer", a.driver.tap_layer, "HF hidden_states index to tap (-1 = none)");
   cmd->add_option("--window", a.driver.window_steps, "steps per KV window")->capture_default_str();
@@ -35,6 +41,23 @@ void add_model_options(CLI::App* cmd, ModelArgs& a, bool required) {
   cmd->add_option("--theta", a.driver.prune.min_kept_fraction,
                   "drop a memory frame keeping less than this fraction")
       ->capture_default_str();
+  cmd->option_defaults()->group(previous_group);
+}
+
+std::vector<std::string> given_driver_options(const CLI::App& cmd) {
+  std::vector<std::string> words;
+  for (const CLI::Option* option : cmd.get_options()) {
+    if (option->get_group() != kDriverOptionsGroup || option->count() == 0) continue;
+    if (option->get_expected_max() == 0) {  // a flag: repeat its name
+      for (size_t i = 0; i < option->count(); ++i) words.push_back(option->get_name());
+      continue;
+    }
+    for (const auto& value : option->results()) {
+      words.push_back(option->get_name());
+      words.push_back(value);
+    }
+  }
+  return words;
 }
 
 LoadedBackbone load_backbone(const ModelArgs& a) {

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace edgevln::cli {
 
@@ -19,7 +20,16 @@ struct ModelArgs {
 };
 
 // `required` makes --model/--vision mandatory (run); eval asks for them only with --agent driver.
+// These are the backbone files, --strategy, --gpu-layers and add_driver_options' flags.
 void add_model_options(CLI::App* cmd, ModelArgs& args, bool required);
+
+// The options that are neither the backbone files nor a bench sweep axis (threads, context,
+// window, decoding, pruning, ...), in the group kDriverOptionsGroup.
+inline constexpr const char* kDriverOptionsGroup = "Driver options";
+void add_driver_options(CLI::App* cmd, ModelArgs& args);
+// Those of add_driver_options that were given on `cmd`'s command line, as argv words to pass
+// them on to a child process unchanged.
+std::vector<std::string> given_driver_options(const CLI::App& cmd);
 
 struct LoadedBackbone {
   std::unique_ptr<VisionEncoder> vision;

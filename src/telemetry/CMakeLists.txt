@@ -1,4 +1,5 @@
 target_sources(edgevln PRIVATE
+  gpu-memory.cpp
   ina3221-sensor.cpp
   memory-usage.cpp
   nvml-sensor.cpp

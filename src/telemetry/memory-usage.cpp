@@ -6,7 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fcntl.h>
 #include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -99,6 +101,35 @@ std::size_t resident_bytes(const void* address, std::size_t length) {
   return bytes;
 }
 
+FileResidency file_residency(const std::string& path) {
+  FileResidency residency;
+  residency.path = path;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
+  struct stat info {};
+  if (::fstat(fd, &info) != 0 || !S_ISREG(info.st_mode)) {
+    ::close(fd);
+    throw Error(path + ": expected a regular file");
+  }
+  residency.bytes = static_cast<std::uint64_t>(info.st_size);
+  if (residency.bytes == 0) {
+    ::close(fd);
+    return residency;
+  }
+  void* mapping = ::mmap(nullptr, residency.bytes, PROT_READ, MAP_SHARED, fd, 0);
+  const int map_errno = errno;
+  ::close(fd);
+  if (mapping == MAP_FAILED) throw Error(path + ": cannot map (" + std::strerror(map_errno) + ")");
+  try {
+    residency.resident_bytes = resident_bytes(mapping, residency.bytes);
+  } catch (...) {
+    ::munmap(mapping, residency.bytes);
+    throw;
+  }
+  ::munmap(mapping, residency.bytes);
+  return residency;
+}
+
 void to_json(nlohmann::json& j, const ProcessMemory& memory) {
   j = nlohmann::json{{"vm_rss_bytes", memory.rss_bytes}, {"vm_hwm_bytes", memory.hwm_bytes}};
 }
@@ -107,6 +138,12 @@ void to_json(nlohmann::json& j, const SystemMemory& memory) {
   j = nlohmann::json{{"mem_total_bytes", memory.total_bytes},
                      {"mem_available_bytes", memory.available_bytes},
                      {"used_bytes", memory.used_bytes}};
+}
+
+void to_json(nlohmann::json& j, const FileResidency& residency) {
+  j = nlohmann::json{{"path", residency.path},
+                     {"bytes", residency.bytes},
+                     {"resident_bytes", residency.resident_bytes}};
 }
 
 }  // namespace edgevln::telemetry

@@ -34,7 +34,19 @@ SystemMemory read_system_memory(const std::string& root = "/");
 // only their overlap. Throws edgevln::Error when mincore fails (e.g. unmapped memory).
 std::size_t resident_bytes(const void* address, std::size_t length);
 
+// How much of a file is in the page cache: the file is mapped read-only (nothing is read or
+// faulted in), mincore(2) asks which pages are resident, and it is unmapped again. For a
+// weight file that a model has mmap'd, this is also the residency of the model's mapping.
+struct FileResidency {
+  std::string path;
+  std::uint64_t bytes = 0;           // file size
+  std::uint64_t resident_bytes = 0;  // of those, in the page cache now
+};
+// Throws edgevln::Error naming the file when it cannot be opened or mapped.
+FileResidency file_residency(const std::string& path);
+
 void to_json(nlohmann::json& j, const ProcessMemory& memory);
 void to_json(nlohmann::json& j, const SystemMemory& memory);
+void to_json(nlohmann::json& j, const FileResidency& residency);
 
 }  // namespace edgevln::telemetry

@@ -2,11 +2,16 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "common/atomic-file.h"
+#include "telemetry/gpu-memory.h"
+#include "telemetry/sensor-detect.h"
 #include "test-support.h"
 
 namespace {
@@ -103,4 +108,157 @@ TEST(Cli, DriverRunsRecordedFramesAndClosedLoop) {
   expect_clean_failure(
       run("eval --episodes " + dir + "/ep.json.gz --agent driver --out " + dir + "/e2"),
       "--model and --vision are required");
+}
+
+namespace {
+
+std::vector<std::string> csv_lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+std::vector<std::string> csv_fields(const std::string& line) {
+  std::vector<std::string> fields;
+  std::istringstream in(line);
+  for (std::string field; std::getline(in, field, ',');) fields.push_back(field);
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
+}
+
+bool power_sensor_present() {
+  for (const auto& s : edgevln::telemetry::detect_power_sensors().status)
+    if (s.present) return true;
+  return false;
+}
+
+}  // namespace
+
+// `edgevln bench` through the real binary: the shipped episode (default --frames), cut to 6
+// frames, 2 configurations x 2 repeats, each repeat in its own child process.
+TEST(Cli, BenchSweepsConfigurationsWithRepeats) {
+  const auto files = edgevln::test::tiny_backbone();
+  const auto dir = edgevln::test::scratch_dir("cli-bench");
+  std::filesystem::remove_all(dir + "/out");
+  const CliRun r = run("bench --model " + files.llm_path + " --vision " + files.vision_path +
+                       " --strategy fast,faithful --repeats 2 --max-frames 6 --idle-seconds 0.2"
+                       " --constrain --max-chunk 4 --threads 2 --out " +
+                       dir + "/out");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("[config 2/2, repeat 2/2] tiny-backbone faithful gpu0 stop-off: 6 steps"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("energy/step J"), std::string::npos) << r.output;
+  const bool sensor = power_sensor_present();
+  if (!sensor) {
+    EXPECT_NE(r.output.find("power: absent ("), std::string::npos) << r.output;
+  }
+
+  const auto lines = csv_lines(edgevln::read_file(dir + "/out/bench.csv"));
+  ASSERT_EQ(lines.size(), 3u);
+  const std::vector<std::string> columns = {"config",
+                                            "backbone",
+                                            "llm",
+                                            "vision",
+                                            "strategy",
+                                            "gpu_layers",
+                                            "stop_head",
+                                            "repeats",
+                                            "steps",
+                                            "generations",
+                                            "window_boundaries",
+                                            "buffered_steps",
+                                            "size_bytes",
+                                            "peak_rss_bytes",
+                                            "peak_rss_repeat",
+                                            "start_matched_idle",
+                                            "idle_resident_fraction",
+                                            "system_used_peak_bytes",
+                                            "gpu_used_peak_bytes",
+                                            "power_sensor",
+                                            "mean_power_w",
+                                            "idle_power_w",
+                                            "energy_per_step_j",
+                                            "step_ms",
+                                            "generation_ms",
+                                            "window_boundary_ms",
+                                            "buffered_ms",
+                                            "step_ms_min",
+                                            "step_ms_max",
+                                            "actions_consistent"};
+  ASSERT_EQ(csv_fields(lines[0]), columns);
+  const uint64_t weight_bytes =
+      edgevln::file_size(files.llm_path) + edgevln::file_size(files.vision_path);
+  for (size_t row = 1; row < lines.size(); ++row) {
+    const auto values = csv_fields(lines[row]);
+    ASSERT_EQ(values.size(), columns.size()) << lines[row];
+    const auto value = [&](const std::string& name) {
+      return values[std::find(columns.begin(), columns.end(), name) - columns.begin()];
+    };
+    EXPECT_EQ(value("strategy"), row == 1 ? "fast" : "faithful");
+    EXPECT_EQ(value("stop_head"), "off");
+    EXPECT_EQ(value("repeats"), "2");
+    EXPECT_EQ(value("steps"), "6");
+    EXPECT_EQ(std::stoi(value("generations")) + std::stoi(value("buffered_steps")), 6);
+    EXPECT_EQ(value("size_bytes"), std::to_string(weight_bytes));
+    // The child mapped the whole LLM and loaded the vision tower: its peak holds them.
+    EXPECT_GE(std::stoull(value("peak_rss_bytes")), weight_bytes) << lines[row];
+    EXPECT_EQ(value("actions_consistent"), "true");
+    EXPECT_GT(std::stod(value("step_ms")), 0);
+    if (!sensor) {
+      EXPECT_EQ(value("power_sensor"), "absent");
+      EXPECT_EQ(value("mean_power_w"), "absent");
+      EXPECT_EQ(value("energy_per_step_j"), "absent");
+    } else {
+      EXPECT_GT(std::stod(value("mean_power_w")), 0);
+    }
+  }
+  const auto phases = csv_lines(edgevln::read_file(dir + "/out/phases.csv"));
+  EXPECT_EQ(phases.size(), 1u + 2 * 4 * 8);
+  EXPECT_EQ(phases[0], "config,category,steps,phase,mean_ms");
+
+  const auto json = nlohmann::json::parse(edgevln::read_file(dir + "/out/bench.json"));
+  ASSERT_EQ(json["configs"].size(), 2u);
+  EXPECT_EQ(json["frame_count"], 6);
+  for (const auto& config : json["configs"]) {
+    ASSERT_EQ(config["repeats"].size(), 2u);
+    EXPECT_EQ(config["repeats"][0]["actions"], config["repeats"][1]["actions"]);
+    EXPECT_EQ(config["repeats"][0]["actions"].size(), 6u);
+    EXPECT_EQ(config["repeats"][0]["detail"]["steps"].size(), 6u);
+    EXPECT_EQ(config["mean_power_w"].is_null(), !sensor);
+    EXPECT_FALSE(config["idle_subtracted"].get<bool>());
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir + "/out/runs/config2-repeat2.json"));
+}
+
+TEST(Cli, BenchRejectsBadInputClearly) {
+  const auto files = edgevln::test::tiny_backbone();
+  const auto dir = edgevln::test::scratch_dir("cli-bench-bad");
+  const std::string model = " --model " + files.llm_path + " --vision " + files.vision_path;
+  expect_clean_failure(run("bench" + model + " --frames " + dir + "/nowhere"),
+                       dir + "/nowhere: not a frame directory");
+  expect_clean_failure(run("bench" + model + " --stop-head off,on"),
+                       "--stop-head: 'on' is not available: no stop head exists yet");
+  expect_clean_failure(run("bench" + model + " --strategy fast,slow"),
+                       "--strategy: expected fast or faithful, got 'slow'");
+  expect_clean_failure(run("bench --model " + dir + "/absent.gguf --vision " + files.vision_path),
+                       "LLM GGUF '" + dir + "/absent.gguf': no such file");
+  expect_clean_failure(run("bench --vision " + files.vision_path),
+                       "--vision given without --model");
+  expect_clean_failure(run("bench"), "no backbone");
+  const auto devices = edgevln::telemetry::backend_devices();
+  if (std::none_of(devices.begin(), devices.end(), [](const auto& d) { return d.gpu; }))
+    expect_clean_failure(run("bench" + model + " --gpu-layers 0,4"),
+                         "--gpu-layers 4: this build has no GPU backend");
+  // A broken weight file fails in the child; the parent names the configuration.
+  std::filesystem::create_directories(dir + "/junk");
+  edgevln::write_file_atomic(dir + "/junk/llm.gguf", std::string(1000, 'x'));
+  const CliRun junk = run("bench --model " + dir + "/junk/llm.gguf --vision " + files.vision_path +
+                          " --max-frames 2");
+  expect_clean_failure(junk, "not a GGUF file");
+  EXPECT_NE(
+      junk.output.find("junk fast gpu0 stop-off, repeat 1: the child process exited with status 1"),
+      std::string::npos)
+      << junk.output;
 }

@@ -1,4 +1,5 @@
 edgevln_add_test(telemetry_tests
+  gpu-memory-test.cpp
   ina3221-sensor-test.cpp
   memory-usage-test.cpp
   nvml-sensor-test.cpp

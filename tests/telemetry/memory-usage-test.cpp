@@ -4,6 +4,8 @@
 
 #include <edgevln/edgevln.h>
 
+#include "common/atomic-file.h"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -114,6 +116,43 @@ TEST(Memory, ResidencyOfMappedFile) {
   (void)sum;
   EXPECT_EQ(resident_bytes(mapping, 4 * page), 4 * page);
   ::munmap(mapping, 4 * page);
+}
+
+TEST(Memory, FileResidencyMapsWithoutReading) {
+  TempTree tree;
+  const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+  const std::string content(4 * page + 100, 'w');
+  const std::string path = tree.write("/weights.gguf", content);
+  ASSERT_EQ(read_file(path), content);  // read through: now in the page cache
+  const FileResidency residency = file_residency(path);
+  EXPECT_EQ(residency.path, path);
+  EXPECT_EQ(residency.bytes, content.size());
+  EXPECT_EQ(residency.resident_bytes, content.size());
+  nlohmann::json j = residency;
+  EXPECT_EQ(j["bytes"], content.size());
+  EXPECT_EQ(j["resident_bytes"], content.size());
+
+  const FileResidency empty = file_residency(tree.write("/empty.gguf", ""));
+  EXPECT_EQ(empty.bytes, 0u);
+  EXPECT_EQ(empty.resident_bytes, 0u);
+}
+
+TEST(Memory, FileResidencyNamesTheBadFile) {
+  TempTree tree;
+  try {
+    file_residency(tree.root() + "/absent.gguf");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(tree.root() + "/absent.gguf: cannot open"),
+              std::string::npos)
+        << e.what();
+  }
+  try {
+    file_residency(tree.root());
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("expected a regular file"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -1,0 +1,1 @@
+edgevln_add_test(bench_tests bench-run-test.cpp LABELS bench)
