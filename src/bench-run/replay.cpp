@@ -114,13 +114,13 @@ RepeatMeasurement measure_replay(Driver& driver, const eval::FrameDirectory& fra
         std::max(m.system_used_peak_bytes, telemetry::read_system_memory().used_bytes);
     if (m.gpu_used_peak_bytes)
       m.gpu_used_peak_bytes = std::max(*m.gpu_used_peak_bytes, *gpu_used_bytes());
-    if (options.progress && (tty || (i + 1) % 25 == 0 || i + 1 == count))
+    if (tty || (i + 1) % 25 == 0 || i + 1 == count)
       std::fprintf(stderr, "%s  step %zu/%zu%s", tty ? "\r" : "", i + 1, count, tty ? "" : "\n");
   }
   m.replay_seconds = ms_since(start) / 1e3;
   std::optional<telemetry::EnergyReport> run;
   if (sampler) run = sampler->stop();
-  if (options.progress && tty) std::fprintf(stderr, "\n");
+  if (tty) std::fprintf(stderr, "\n");
 
   m.steps = count;
   const auto summary = phases.summary();

@@ -26,14 +26,13 @@ struct ReplayOptions {
   std::size_t max_frames = 0;  // replay only the first N frames; 0 = all
   double idle_seconds = 5;     // idle draw sampled before the replay (when a sensor exists)
   double power_rate_hz = 200;  // sampler rate (>= 100, SPEC §8)
-  bool progress = true;        // "step i/n" on stderr
   telemetry::DetectOptions sensors;
 };
 
 // Decodes the frames first (so PNG decoding is neither timed nor in the energy), measures
-// idle, then steps every frame in order (a Stop action does not end the replay: every
-// configuration sees the same steps) with the power sampler running. `weights_before` is
-// the weight files' residency measured before the model was loaded.
+// idle, then steps every frame ("step i/n" on stderr) in order (a Stop action does not end the
+// replay: every configuration sees the same steps) with the power sampler running. `weights_before`
+// is the weight files' residency measured before the model was loaded.
 RepeatMeasurement measure_replay(Driver& driver, const eval::FrameDirectory& frames,
                                  std::vector<telemetry::FileResidency> weights_before,
                                  const ReplayOptions& options);

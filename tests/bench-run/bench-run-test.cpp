@@ -11,6 +11,7 @@
 #include "bench-run/summary.h"
 #include "bench-run/sweep.h"
 #include "common/atomic-file.h"
+#include "telemetry/gpu-memory.h"
 #include "test-support.h"
 
 namespace edgevln::bench {
@@ -278,6 +279,67 @@ TEST(Report, PowerAbsentNotZeroAndEveryRowHasEveryColumn) {
   const auto json = bench_json(BenchInfo{}, {s});
   EXPECT_TRUE(json["configs"][0]["mean_power_w"].is_null());
   EXPECT_FALSE(json["configs"][0]["idle_subtracted"].get<bool>());
+}
+
+// The real driver on the tiny backbone over the shipped episode's first frames, with the power
+// sensor read from a constructed INA3221 hwmon tree (VDD_IN at 5 V x 1 A = 5 W).
+TEST(Replay, MeasuresTheDriverWithTelemetry) {
+  const auto files = test::tiny_backbone();
+  const std::string root = test::scratch_dir("bench-run/sysfs");
+  const std::string hwmon = root + "/sys/bus/i2c/drivers/ina3221/1-0040/hwmon/hwmon2";
+  std::filesystem::create_directories(hwmon);
+  write_file_atomic(hwmon + "/in1_label", "VDD_IN\n");
+  write_file_atomic(hwmon + "/in1_input", "5000\n");
+  write_file_atomic(hwmon + "/curr1_input", "1000\n");
+
+  auto llm = LanguageModel::load(files.llm_path, {});
+  auto vision = VisionEncoder::load(files.vision_path);
+  DriverOptions driver_options;
+  driver_options.constrain_to_actions = true;
+  driver_options.max_chunk_actions = 4;
+  auto driver = Driver::create(*vision, *llm, driver_options);
+  const eval::FrameDirectory frames(EDGEVLN_BENCH_EPISODE);
+  ReplayOptions options;
+  options.max_frames = 5;
+  options.idle_seconds = 0.05;
+  options.sensors.root = root;
+  options.sensors.try_tegrastats = false;
+  options.sensors.nvml_library = "libedgevln-no-such-nvml.so";
+  const std::vector<telemetry::FileResidency> before = {
+      telemetry::file_residency(files.llm_path), telemetry::file_residency(files.vision_path)};
+  const auto m = measure_replay(*driver, frames, before, options);
+
+  EXPECT_EQ(m.steps, 5u);
+  EXPECT_EQ(m.actions.size(), 5u);
+  const auto& all = m.latency[static_cast<size_t>(Category::kAll)];
+  EXPECT_EQ(all.steps, 5u);
+  EXPECT_EQ(m.latency[static_cast<size_t>(Category::kGeneration)].steps +
+                m.latency[static_cast<size_t>(Category::kBuffered)].steps,
+            5u);
+  EXPECT_GE(m.latency[static_cast<size_t>(Category::kWindowBoundary)].steps, 1u);  // step 0
+  EXPECT_GT(all.total_ms, 0);
+  double phases = all.untimed_ms;
+  for (double ms : all.phase_ms) phases += ms;
+  EXPECT_NEAR(phases, all.total_ms, 1e-6 * all.total_ms);
+  EXPECT_EQ(m.detail["steps"].size(), 5u);
+
+  ASSERT_TRUE(m.power.has_value());
+  EXPECT_EQ(m.power->sensor, "ina3221");
+  EXPECT_EQ(m.power->channel, "VDD_IN");
+  EXPECT_NEAR(m.power->mean_watts, 5.0, 1e-9);
+  ASSERT_TRUE(m.power->idle_watts.has_value());
+  EXPECT_NEAR(*m.power->idle_watts, 5.0, 1e-9);
+  EXPECT_NEAR(m.power->joules, 5.0 * m.power->seconds, 1e-9);
+  EXPECT_LE(m.power->seconds, m.replay_seconds + 0.5);
+  EXPECT_FALSE(m.detail["power"]["idle_subtracted"].get<bool>());
+
+  ASSERT_EQ(m.weights_after.size(), 2u);
+  EXPECT_EQ(m.weights_after[0].bytes, file_size(files.llm_path));
+  EXPECT_GE(m.vm_hwm_bytes, m.vm_rss_bytes);
+  EXPECT_GE(m.system_used_peak_bytes, m.system_used_before_bytes);
+  EXPECT_GT(m.observation_bytes, 5u * 160 * 120 * 3);
+  const bool gpu = !telemetry::read_gpu_memory().empty();
+  EXPECT_EQ(m.gpu_used_peak_bytes.has_value(), gpu);
 }
 
 }  // namespace
