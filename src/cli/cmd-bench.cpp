@@ -154,7 +154,9 @@ void add_bench_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--out", *out, "write bench.csv, phases.csv, bench.json and runs/ here");
   add_driver_options(cmd, *driver);
-  cmd->callback([cmd, axes, models, visions, list, replay, repeats, tolerance, out] {
+  // `driver` only receives the parsed driver options (they reach the children as given, through
+  // given_driver_options); the callback holds it so that CLI11 has somewhere to write them.
+  cmd->callback([cmd, axes, models, visions, list, replay, driver, repeats, tolerance, out] {
     if (models->empty() && !visions->empty()) throw Error("--vision given without --model");
     const eval::FrameDirectory frames(replay->frames);
     if (frames.size() == 0) throw Error(replay->frames + ": expected frames, found none");
