@@ -66,6 +66,10 @@ struct RuntimeOptions {
   int threads = 0;          // 0 = all hardware threads
   int gpu_layers = 0;       // LLM layers offloaded to a GPU backend (when built with one)
   bool vision_gpu = false;  // run the vision tower on the GPU backend (when built with one)
+  // CPU: let llama.cpp repack the weights it has faster kernels for (Q4_0, IQ4_NL, ...) into a
+  // second buffer. Faster matmuls, but the mapped file pages it read stay resident too, so the
+  // resident memory holds those weights twice (docs/benchmarking.md).
+  bool repack_weights = true;
 };
 
 // Phase timings of one call, milliseconds.

@@ -20,6 +20,8 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->add_option("--context", a.context, "KV cache tokens")->capture_default_str();
   cmd->add_option("--threads", a.threads, "CPU threads (0 = all)");
   cmd->add_flag("--vision-gpu", a.vision_gpu, "run the vision tower on the GPU backend");
+  cmd->add_flag("--no-repack", a.no_repack,
+                "CPU: keep weights only in the mapped file (no repacked copy; slower matmuls)");
   cmd->add_option("--tap-layer", a.driver.tap_layer, "HF hidden_states index to tap (-1 = none)");
   cmd->add_option("--window", a.driver.window_steps, "steps per KV window")->capture_default_str();
   cmd->add_option("--memory-frames", a.driver.memory_frames, "memory frames re-injected")
@@ -83,6 +85,7 @@ LoadedBackbone load_models(const ModelArgs& a) {
   runtime.threads = a.threads;
   runtime.gpu_layers = a.gpu_layers;
   runtime.vision_gpu = a.vision_gpu;
+  runtime.repack_weights = !a.no_repack;
   LanguageModel::Options llm_options;
   llm_options.context = a.context;
   llm_options.tap_layer = a.driver.tap_layer;

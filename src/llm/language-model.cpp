@@ -129,6 +129,7 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
     throw Error("language model: context must be >= 16 tokens and batch >= 1");
   llama_model_params mp = llama_model_default_params();
   mp.n_gpu_layers = runtime.gpu_layers;
+  mp.use_extra_bufts = runtime.repack_weights;
   model_ = llama_model_load_from_file(path.c_str(), mp);
   if (!model_) throw Error(path + ": llama.cpp could not load the model");
   vocab_ = llama_model_get_vocab(model_);
