@@ -76,7 +76,7 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
       (options.min_chunk_actions < 1 || options.max_chunk_actions < options.min_chunk_actions))
     throw Error("driver: chunk lengths " + std::to_string(options.min_chunk_actions) + ".." +
                 std::to_string(options.max_chunk_actions) + ", expected 1 <= min <= max");
-  while ((grid_ + 1) * (grid_ + 1) <= vision.tokens_per_frame()) ++grid_;
+  grid_ = prune::token_grid(vision.tokens_per_frame());
   schedule_ = {options.window_steps, options.memory_frames,
                options.constrain_to_actions ? options.max_chunk_actions : 0};
   reset("");
@@ -163,27 +163,14 @@ std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(int window_start,
   if (!options_.prune.enabled || blocks.empty()) return blocks;
 
   const auto start = Clock::now();
-  std::vector<prune::MemoryFrame> frames;
-  prune::CellVoxels none;
-  none.grid = grid_;
-  none.keys.assign(static_cast<size_t>(grid_) * grid_, 0);
-  none.valid.assign(none.keys.size(), false);
+  std::vector<const prune::CellVoxels*> cells;
   for (int s : steps) {
     const CachedFrame* frame = frames_.find(s);
-    frames.push_back({s, frame->has_cells ? &frame->cells : &none});
+    cells.push_back(frame->has_cells ? &frame->cells : nullptr);
   }
-  const auto pruned = prune::prune_memory(frames, options_.prune);
-  const size_t dim = static_cast<size_t>(llm_.embedding_dim());
-  std::vector<std::vector<float>> kept;
-  for (size_t f = 0; f < blocks.size(); ++f) {
-    if (pruned.dropped[f]) continue;
-    std::vector<float> rows;
-    for (int row : pruned.kept_rows[f])
-      rows.insert(rows.end(), blocks[f].begin() + static_cast<std::ptrdiff_t>(row * dim),
-                  blocks[f].begin() + static_cast<std::ptrdiff_t>((row + 1) * dim));
-    kept.push_back(std::move(rows));
-  }
-  result.prune = pruned.stats;
+  auto kept = prune::prune_memory_blocks(steps, blocks, cells, grid_,
+                                         static_cast<size_t>(llm_.embedding_dim()),
+                                         options_.prune, &result.prune);
   result.timings.prune_ms += ms_since(start);
   return kept;
 }

@@ -36,6 +36,13 @@ struct CellVoxels {
   size_t size() const { return keys.size(); }
 };
 
+// The side of a frame's square token grid: floor(sqrt(tokens_per_frame)).
+inline int token_grid(int tokens_per_frame) {
+  int grid = 0;
+  while ((grid + 1) * (grid + 1) <= tokens_per_frame) ++grid;
+  return grid;
+}
+
 // Pixel range [begin, end) of cell `index` of `grid` along an axis of `extent` pixels.
 inline int cell_begin(int index, int grid, int extent) {
   return static_cast<int>(static_cast<int64_t>(index) * extent / grid);

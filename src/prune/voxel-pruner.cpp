@@ -96,4 +96,41 @@ PruneResult prune_memory(const std::vector<MemoryFrame>& frames, const PruneOpti
   return result;
 }
 
+std::vector<std::vector<float>> prune_memory_blocks(const std::vector<int>& steps,
+                                                    const std::vector<std::vector<float>>& blocks,
+                                                    const std::vector<const CellVoxels*>& cells,
+                                                    int grid, size_t dim,
+                                                    const PruneOptions& options,
+                                                    PruneStats* stats) {
+  if (steps.size() != blocks.size() || cells.size() != blocks.size())
+    throw Error("prune::prune_memory_blocks: " + std::to_string(steps.size()) + " steps, " +
+                std::to_string(blocks.size()) + " blocks and " + std::to_string(cells.size()) +
+                " cell sets, expected one of each per memory frame");
+  if (!options.enabled || blocks.empty()) return blocks;
+  CellVoxels none;
+  none.grid = grid;
+  none.keys.assign(static_cast<size_t>(grid) * grid, 0);
+  none.valid.assign(none.keys.size(), false);
+  std::vector<MemoryFrame> frames;
+  for (size_t f = 0; f < steps.size(); ++f) frames.push_back({steps[f], cells[f] ? cells[f] : &none});
+  const PruneResult pruned = prune_memory(frames, options);
+  std::vector<std::vector<float>> kept;
+  for (size_t f = 0; f < blocks.size(); ++f) {
+    if (pruned.dropped[f]) continue;
+    std::vector<float> rows;
+    for (int row : pruned.kept_rows[f]) {
+      const size_t begin = static_cast<size_t>(row) * dim;
+      if (begin + dim > blocks[f].size())
+        throw Error("prune::prune_memory_blocks: memory frame " + std::to_string(f) + " has " +
+                    std::to_string(blocks[f].size() / (dim ? dim : 1)) +
+                    " rows, fewer than its cell grid");
+      rows.insert(rows.end(), blocks[f].begin() + static_cast<std::ptrdiff_t>(begin),
+                  blocks[f].begin() + static_cast<std::ptrdiff_t>(begin + dim));
+    }
+    kept.push_back(std::move(rows));
+  }
+  if (stats) *stats = pruned.stats;
+  return kept;
+}
+
 }  // namespace edgevln::prune

@@ -29,4 +29,14 @@ struct PruneResult {
 // order or negative, K <= 0, or θ outside [0, 1].
 PruneResult prune_memory(const std::vector<MemoryFrame>& frames, const PruneOptions& options);
 
+// A window's memory blocks (one per frame, tokens x dim floats) with the pruned tokens and the
+// dropped frames removed: what the driver re-injects. `cells[f]` is null for a frame without
+// voxels (no depth or pose): all its tokens stay. Returned blocks keep their time order.
+std::vector<std::vector<float>> prune_memory_blocks(const std::vector<int>& steps,
+                                                    const std::vector<std::vector<float>>& blocks,
+                                                    const std::vector<const CellVoxels*>& cells,
+                                                    int grid, size_t dim,
+                                                    const PruneOptions& options,
+                                                    PruneStats* stats);
+
 }  // namespace edgevln::prune

@@ -1,0 +1,3 @@
+target_sources(edgevln PRIVATE
+  rollout-recorder.cpp
+  window-sequences.cpp)

@@ -1,0 +1,65 @@
+#include "train/rollout-recorder.h"
+
+#include "eval/baseline-agents.h"
+
+namespace edgevln::train {
+
+RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
+                                 const RecordOptions& options)
+    : vision_(vision),
+      student_(student),
+      options_(options),
+      grid_(prune::token_grid(vision.tokens_per_frame())),
+      expert_(eval::make_expert_agent()) {
+  if (options.chunk_actions < 1)
+    throw Error("train: chunk_actions " + std::to_string(options.chunk_actions) +
+                ", expected >= 1");
+}
+
+void RolloutRecorder::reset(const eval::EpisodeContext& context) {
+  expert_->reset(context);
+  if (student_) student_->reset(context.episode.instruction_text);
+  episode_ = {};
+  episode_.episode_id = context.episode.episode_id;
+  episode_.instruction = context.episode.instruction_text;
+}
+
+Action RolloutRecorder::act(const Observation& observation) {
+  const int step = static_cast<int>(episode_.steps.size());
+  RecordedStep record;
+  record.expert = expert_->act(observation);
+  if (student_) {
+    StepResult result = student_->step(observation);
+    record.taken = result.action;
+    record.call = result.generated;
+    record.chunk = std::move(result.chunk);
+  } else {
+    record.taken = record.expert;
+    record.call = step % options_.chunk_actions == 0;
+  }
+  const bool memory_candidate = may_become_memory(step, step, options_.schedule);
+  if (record.call || memory_candidate) record.embedding = vision_.encode(observation.rgb);
+  if (memory_candidate && options_.prune.enabled && observation.has_depth &&
+      observation.has_pose) {
+    record.cells = prune::compute_cell_voxels(observation, grid_, options_.prune);
+    record.has_cells = true;
+  }
+  episode_.steps.push_back(std::move(record));
+  return episode_.steps.back().taken;
+}
+
+RecordedEpisode RolloutRecorder::finish() {
+  if (!student_) {
+    // The expert's chunk is what it then did, padded with STOP when it stopped inside it (a
+    // trained model always answers full chunks; STOP repeats where the state no longer moves).
+    auto& steps = episode_.steps;
+    for (size_t t = 0; t < steps.size(); ++t) {
+      if (!steps[t].call) continue;
+      for (size_t k = t; k < t + static_cast<size_t>(options_.chunk_actions); ++k)
+        steps[t].chunk.push_back(k < steps.size() ? steps[k].taken : Action::Stop);
+    }
+  }
+  return std::move(episode_);
+}
+
+}  // namespace edgevln::train

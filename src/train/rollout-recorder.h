@@ -1,0 +1,64 @@
+// Records what training needs from a closed-loop episode: at each step the action taken and the
+// expert's action at that state (the label), and for the frames the driver would encode (call
+// frames and possible memory frames) their embeddings and token voxels. The policy is the
+// expert itself (imitation) or the driver running the model being trained (on-policy rounds:
+// its states, the expert's labels).
+#pragma once
+
+#include <edgevln/edgevln.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "driver/memory-schedule.h"
+#include "eval/agent.h"
+#include "prune/cell-geometry.h"
+
+namespace edgevln::train {
+
+struct RecordedStep {
+  Action taken = Action::Stop;
+  Action expert = Action::Stop;
+  // At a model call: the chunk answered there, as it stands in the LLM context.
+  bool call = false;
+  std::vector<Action> chunk;
+  std::vector<float> embedding;  // tokens x dim, for call frames and possible memory frames
+  bool has_cells = false;
+  prune::CellVoxels cells;
+};
+
+struct RecordedEpisode {
+  int64_t episode_id = 0;
+  std::string instruction;
+  std::vector<RecordedStep> steps;
+};
+
+struct RecordOptions {
+  int chunk_actions = 4;  // the expert answers in chunks of this length
+  WindowSchedule schedule{32, 8, 4};
+  PruneOptions prune;
+};
+
+class RolloutRecorder final : public eval::Agent {
+ public:
+  // `student` null: the expert acts. Otherwise the driver acts and is reset per episode.
+  RolloutRecorder(VisionEncoder& vision, Driver* student, const RecordOptions& options);
+
+  void reset(const eval::EpisodeContext& context) override;
+  Action act(const Observation& observation) override;
+  // The episode recorded since the last reset; the expert's chunks are filled in here, since
+  // they are only known once their steps have been taken.
+  RecordedEpisode finish();
+
+ private:
+  VisionEncoder& vision_;
+  Driver* student_;
+  RecordOptions options_;
+  int grid_;
+  std::unique_ptr<eval::Agent> expert_;
+  RecordedEpisode episode_;
+};
+
+}  // namespace edgevln::train

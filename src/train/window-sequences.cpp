@@ -1,0 +1,110 @@
+#include "train/window-sequences.h"
+
+#include "driver/memory-schedule.h"
+#include "driver/streamvln-prompt.h"
+#include "prune/voxel-pruner.h"
+
+namespace edgevln::train {
+namespace {
+
+void append_tokens(TrainingSequence& seq, const std::vector<int32_t>& tokens) {
+  seq.tokens.insert(seq.tokens.end(), tokens.begin(), tokens.end());
+}
+
+void label_next(TrainingSequence& seq, int32_t token) {
+  seq.label_positions.push_back(static_cast<int>(seq.tokens.size()) - 1);
+  seq.labels.push_back(token);
+}
+
+const std::vector<float>& embedding_at(const RecordedEpisode& episode, int step) {
+  const auto& e = episode.steps[static_cast<size_t>(step)].embedding;
+  if (e.empty())
+    throw Error("train: episode " + std::to_string(episode.episode_id) + " has no embedding for step " +
+                std::to_string(step) + ", which the window needs");
+  return e;
+}
+
+}  // namespace
+
+WindowSequenceBuilder::WindowSequenceBuilder(const LanguageModel& llm,
+                                             const DriverOptions& options, int tokens_per_frame)
+    : llm_(llm),
+      options_(options),
+      decoder_(llm, true, options.min_chunk_actions, options.max_chunk_actions),
+      grid_(prune::token_grid(tokens_per_frame)) {}
+
+int32_t WindowSequenceBuilder::action_token(Action action) const {
+  return decoder_.chunk_tokens({action}).front();
+}
+
+std::vector<int32_t> WindowSequenceBuilder::candidate_tokens() const {
+  std::vector<int32_t> ids =
+      decoder_.chunk_tokens({Action::Stop, Action::Forward, Action::TurnLeft, Action::TurnRight});
+  ids.push_back(decoder_.end_token());
+  return ids;
+}
+
+std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode& episode) const {
+  const std::string phrase = streamvln_image_phrases()[0];
+  const size_t dim = static_cast<size_t>(llm_.embedding_dim());
+  const auto& steps = episode.steps;
+  std::vector<TrainingSequence> windows;
+  bool open = false, pending_end = false;
+  auto add_segments = [&](const std::vector<Segment>& segments) {
+    TrainingSequence& seq = windows.back();
+    if (pending_end) seq.tokens.push_back(decoder_.end_token());
+    pending_end = false;
+    for (const Segment& s : segments) {
+      if (s.is_text()) {
+        append_tokens(seq, s.tokens.empty() ? llm_.tokenize(s.text) : s.tokens);
+        continue;
+      }
+      if (s.embeddings.size() % dim != 0)
+        throw Error("train: an image block of " + std::to_string(s.embeddings.size()) +
+                    " floats, expected a multiple of the LLM width " + std::to_string(dim));
+      seq.tokens.insert(seq.tokens.end(), s.embeddings.size() / dim, -1);
+      seq.image_rows.insert(seq.image_rows.end(), s.embeddings.begin(), s.embeddings.end());
+    }
+  };
+
+  for (int t = 0; t < static_cast<int>(steps.size()); ++t) {
+    if (t > 0 && t % options_.window_steps == 0) open = false;
+    const RecordedStep& step = steps[static_cast<size_t>(t)];
+    if (!step.call) continue;
+    if (!open) {
+      std::vector<std::vector<float>> memory;
+      if (t > 0) {
+        const auto memory_at = memory_steps(t, options_.memory_frames);
+        std::vector<std::vector<float>> blocks;
+        std::vector<const prune::CellVoxels*> cells;
+        for (int s : memory_at) {
+          blocks.push_back(embedding_at(episode, s));
+          const RecordedStep& m = steps[static_cast<size_t>(s)];
+          cells.push_back(m.has_cells ? &m.cells : nullptr);
+        }
+        memory = prune::prune_memory_blocks(memory_at, blocks, cells, grid_, dim, options_.prune,
+                                            nullptr);
+      }
+      windows.emplace_back();
+      pending_end = false;
+      add_segments(
+          window_first_turn(episode.instruction, t > 0, memory, embedding_at(episode, t), false, phrase));
+      open = true;
+    } else {
+      add_segments(later_turn(embedding_at(episode, t), false, phrase));
+    }
+    TrainingSequence& seq = windows.back();
+    append_tokens(seq, decoder_.header());
+    const auto chunk = decoder_.chunk_tokens(step.chunk);
+    for (size_t j = 0; j < chunk.size(); ++j) {
+      const size_t at = static_cast<size_t>(t) + j;
+      if (at < steps.size()) label_next(seq, action_token(steps[at].expert));
+      seq.tokens.push_back(chunk[j]);
+    }
+    if (static_cast<size_t>(t) + chunk.size() <= steps.size()) label_next(seq, decoder_.end_token());
+    pending_end = true;
+  }
+  return windows;
+}
+
+}  // namespace edgevln::train

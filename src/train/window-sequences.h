@@ -1,0 +1,36 @@
+// Turns a recorded episode into training sequences: one per window, the tokens and image rows
+// the driver puts in the LLM context for that window (its own prompt code, memory schedule and
+// voxel pruning), with the expert's action as the label before every answer token it covers.
+#pragma once
+
+#include <edgevln/edgevln.h>
+
+#include <string>
+#include <vector>
+
+#include "driver/answer-decoder.h"
+#include "train/rollout-recorder.h"
+#include "train/training-sequence.h"
+
+namespace edgevln::train {
+
+class WindowSequenceBuilder {
+ public:
+  // `options` are the driver's (window, memory, pruning, chunk grammar); the decoding is
+  // constrained, as the trained model is run.
+  WindowSequenceBuilder(const LanguageModel& llm, const DriverOptions& options,
+                        int tokens_per_frame);
+
+  std::vector<TrainingSequence> build(const RecordedEpisode& episode) const;
+  // The token ids the answer grammar allows: the losses are taken over these only.
+  std::vector<int32_t> candidate_tokens() const;
+  int32_t action_token(Action action) const;
+
+ private:
+  const LanguageModel& llm_;
+  DriverOptions options_;
+  AnswerDecoder decoder_;
+  int grid_;
+};
+
+}  // namespace edgevln::train

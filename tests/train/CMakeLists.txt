@@ -1,0 +1,1 @@
+edgevln_add_test(train_tests window_sequences_test.cpp)

@@ -1,0 +1,181 @@
+// The training sequences are what the driver feeds the LLM: a driver rollout in the simulator,
+// recorded through a LanguageModel that logs every position it is given, matches the sequences
+// rebuilt from the recorded episode token for token and row for row.
+#include <edgevln/edgevln.h>
+#include <gtest/gtest.h>
+
+#include "eval/episode-generator.h"
+#include "eval/evaluator.h"
+#include "test-support.h"
+#include "train/rollout-recorder.h"
+#include "train/window-sequences.h"
+
+using namespace edgevln;
+
+namespace {
+
+// The real model, with a log of the context: per position a token id or -1 plus its row.
+// Each window's context is kept when the driver empties the cache for the next one.
+class LoggingLanguageModel final : public LanguageModel {
+ public:
+  explicit LoggingLanguageModel(std::unique_ptr<LanguageModel> model) : m_(std::move(model)) {}
+
+  std::vector<train::TrainingSequence> windows() const {
+    auto all = finished_;
+    if (!current_.tokens.empty()) all.push_back(current_);
+    return all;
+  }
+
+  int embedding_dim() const override { return m_->embedding_dim(); }
+  int layer_count() const override { return m_->layer_count(); }
+  int context_size() const override { return m_->context_size(); }
+  std::vector<int32_t> tokenize(const std::string& t) const override { return m_->tokenize(t); }
+  std::string detokenize(const std::vector<int32_t>& t) const override {
+    return m_->detokenize(t);
+  }
+  int position() const override { return m_->position(); }
+  void truncate(int position) override {
+    if (position == 0 && !current_.tokens.empty()) finished_.push_back(current_);
+    cut(position);
+    m_->truncate(position);
+  }
+  PrefillResult append(const std::vector<Segment>& segments, LogitRows rows) override {
+    auto result = m_->append(segments, rows);
+    const size_t dim = static_cast<size_t>(embedding_dim());
+    for (const Segment& s : segments) {
+      if (s.is_text()) {
+        const auto ids = s.tokens.empty() ? tokenize(s.text) : s.tokens;
+        current_.tokens.insert(current_.tokens.end(), ids.begin(), ids.end());
+      } else {
+        current_.tokens.insert(current_.tokens.end(), s.embeddings.size() / dim, -1);
+        current_.image_rows.insert(current_.image_rows.end(), s.embeddings.begin(),
+                                   s.embeddings.end());
+      }
+    }
+    return result;
+  }
+  PrefillResult append_tokens(const std::vector<int32_t>& tokens) override {
+    current_.tokens.insert(current_.tokens.end(), tokens.begin(), tokens.end());
+    return m_->append_tokens(tokens);
+  }
+  Generation generate(int, const std::vector<int32_t>&) override {
+    throw Error("the driver decodes through append_tokens");
+  }
+  int32_t greedy_token() const override { return m_->greedy_token(); }
+  std::vector<float> logits() const override { return m_->logits(); }
+  int logit_row_count() const override { return m_->logit_row_count(); }
+  const float* logit_row(int index) const override { return m_->logit_row(index); }
+  int vocab_size() const override { return m_->vocab_size(); }
+  std::vector<uint8_t> save_context() const override { return m_->save_context(); }
+  void restore_context(const std::vector<uint8_t>& state) override { m_->restore_context(state); }
+
+ private:
+  void cut(int position) {
+    const size_t dim = static_cast<size_t>(embedding_dim());
+    size_t rows = 0;
+    for (int p = 0; p < position; ++p) rows += current_.tokens[static_cast<size_t>(p)] < 0;
+    current_.tokens.resize(static_cast<size_t>(position));
+    current_.image_rows.resize(rows * dim);
+  }
+
+  std::unique_ptr<LanguageModel> m_;
+  train::TrainingSequence current_;
+  std::vector<train::TrainingSequence> finished_;
+};
+
+struct Rollout {
+  eval::Episode episode;
+  eval::EvalOptions options;
+};
+
+// A val_unseen episode long enough for three windows, rendered small.
+Rollout long_episode() {
+  eval::EpisodesOptions g;
+  g.split = "val_unseen";
+  g.count = 40;
+  g.seed = 3;
+  g.progress = false;
+  eval::GroundTruthMap gt;
+  const auto set = eval::generate_episodes(g, &gt);
+  Rollout r;
+  r.episode = set.episodes.front();
+  for (const auto& e : set.episodes)
+    if (e.geodesic_distance > r.episode.geodesic_distance) r.episode = e;
+  r.options.camera.width = 64;
+  r.options.camera.height = 48;
+  r.options.progress = false;
+  r.options.max_steps = 100;
+  return r;
+}
+
+DriverOptions trained_model_options() {
+  DriverOptions o;
+  o.strategy = DriverOptions::Strategy::Faithful;
+  o.constrain_to_actions = true;
+  o.min_chunk_actions = o.max_chunk_actions = 4;
+  return o;
+}
+
+}  // namespace
+
+TEST(WindowSequences, EqualWhatTheDriverFeedsTheModel) {
+  const auto files = test::tiny_backbone();
+  auto vision = VisionEncoder::load(files.vision_path);
+  LoggingLanguageModel llm(LanguageModel::load(files.llm_path, LanguageModel::Options{}));
+  const DriverOptions options = trained_model_options();
+  auto driver = Driver::create(*vision, llm, options);
+  train::RolloutRecorder recorder(*vision, driver.get(), train::RecordOptions{});
+
+  const Rollout r = long_episode();
+  eval::run_episode(r.episode, {}, recorder, r.options);
+  const train::RecordedEpisode recorded = recorder.finish();
+  ASSERT_GT(recorded.steps.size(), 64u) << "the random model stopped before the third window";
+
+  train::WindowSequenceBuilder builder(llm, options, vision->tokens_per_frame());
+  const auto built = builder.build(recorded);
+  const auto fed = llm.windows();
+  ASSERT_EQ(built.size(), fed.size());
+  for (size_t w = 0; w < built.size(); ++w) {
+    EXPECT_EQ(built[w].tokens, fed[w].tokens) << "window " << w;
+    EXPECT_EQ(built[w].image_rows, fed[w].image_rows) << "window " << w;
+    ASSERT_EQ(built[w].labels.size(), built[w].label_positions.size());
+    EXPECT_GE(built[w].labels.size(), 5u);
+  }
+  // Labels are the expert's action at each state the driver's chunk led to.
+  size_t labelled = 0;
+  const auto candidates = builder.candidate_tokens();
+  for (const auto& seq : built)
+    for (size_t i = 0; i < seq.labels.size(); ++i) {
+      EXPECT_NE(std::find(candidates.begin(), candidates.end(), seq.labels[i]), candidates.end());
+      ++labelled;
+    }
+  EXPECT_GE(labelled, recorded.steps.size());  // one per step, plus the chunk ends
+}
+
+TEST(WindowSequences, ExpertRolloutTeachesItsOwnChunks) {
+  const auto files = test::tiny_backbone();
+  auto vision = VisionEncoder::load(files.vision_path);
+  auto llm = LanguageModel::load(files.llm_path, LanguageModel::Options{});
+  train::RolloutRecorder recorder(*vision, nullptr, train::RecordOptions{});
+  Rollout r = long_episode();
+  r.options.max_steps = 500;
+  const auto run = eval::run_episode(r.episode, {}, recorder, r.options);
+  EXPECT_TRUE(run.result.success);
+  const auto recorded = recorder.finish();
+
+  const train::WindowSequenceBuilder builder(*llm, trained_model_options(),
+                                             vision->tokens_per_frame());
+  const auto seqs = builder.build(recorded);
+  EXPECT_EQ(seqs.size(), (recorded.steps.size() + 31) / 32);
+  size_t labels = 0;
+  for (const auto& seq : seqs)
+    for (size_t i = 0; i < seq.labels.size(); ++i, ++labels) {
+      const size_t next = static_cast<size_t>(seq.label_positions[i]) + 1;
+      ASSERT_LE(next, seq.tokens.size());
+      if (next < seq.tokens.size()) {
+        EXPECT_EQ(seq.tokens[next], seq.labels[i]);
+      }
+    }
+  EXPECT_EQ(labels, recorded.steps.size() + recorded.steps.size() / 4);
+  EXPECT_EQ(seqs.back().labels.back(), builder.action_token(Action::Stop));
+}
