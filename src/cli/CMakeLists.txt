@@ -6,5 +6,6 @@ set_target_properties(edgevln-cli PROPERTIES OUTPUT_NAME edgevln RUNTIME_OUTPUT_
 target_include_directories(edgevln-cli PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(edgevln-cli PRIVATE edgevln CLI11::CLI11 nlohmann_json::nlohmann_json)
 # `edgevln bench` replays the shipped episode unless --frames names another.
-target_compile_definitions(edgevln-cli PRIVATE EDGEVLN_BENCH_EPISODE="${PROJECT_SOURCE_DIR}/data/bench-episode")
+target_compile_definitions(edgevln-cli PRIVATE EDGEVLN_BENCH_EPISODE="${PROJECT_SOURCE_DIR}/data/bench-episode"
+                                               EDGEVLN_REFERENCE_MODEL="${PROJECT_SOURCE_DIR}/data/reference-model")
 edgevln_target_flags(edgevln-cli)

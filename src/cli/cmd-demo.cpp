@@ -1,64 +1,95 @@
+// `edgevln demo`, the main job: the shipped reference model navigating procedural val_unseen
+// episodes in closed loop through the real driver, with the metrics, the latency breakdown and
+// a top-down map per episode.
 #include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
 
+#include "bench-run/replay.h"
 #include "cli/commands.h"
-#include "cli/turn-runner.h"
-#include "model/synth.h"
+#include "eval/driver-agent.h"
+#include "eval/episode-generator.h"
+#include "eval/evaluator.h"
+#include "telemetry/phase-stats.h"
+#include "train/reference-model.h"
 
 namespace edgevln::cli {
 
 namespace {
 
-// A corridor-like test frame: floor, walls and a block whose place depends on `step`.
-Image corridor_frame(int step, int width, int height) {
-  Image image;
-  image.width = width;
-  image.height = height;
-  image.rgb.resize(static_cast<size_t>(width) * height * 3);
-  for (int y = 0; y < height; ++y)
-    for (int x = 0; x < width; ++x) {
-      uint8_t* p = &image.rgb[(static_cast<size_t>(y) * width + x) * 3];
-      const bool floor = y > height / 2;
-      const bool block = std::abs(x - (width / 4 + step * width / 8) % width) < width / 10 &&
-                         std::abs(y - height / 2) < height / 6;
-      p[0] = static_cast<uint8_t>(block ? 200 : floor ? 90 + y % 16 : 180);
-      p[1] = static_cast<uint8_t>(block ? 40 : floor ? 70 : 170 - x % 32);
-      p[2] = static_cast<uint8_t>(block ? 40 : floor ? 50 : 150);
-    }
-  return image;
+struct DemoArgs {
+  std::string model_dir = EDGEVLN_REFERENCE_MODEL;
+  std::string out = "out/demo";
+  int episodes = 30;
+  bool full = false;
+  int threads = 0;
+};
+
+void print_latency(const telemetry::LatencySummary& s) {
+  using telemetry::Phase;
+  const auto ms = [](const telemetry::Stats& x) { return x.mean * 1e3; };
+  const auto& a = s.all;
+  std::printf("latency per step (mean over %zu steps, ms): total %.2f | vision %.2f  prefill %.2f  decode %.2f  prune %.2f\n",
+              a.steps, ms(a.total), ms(a.phases[static_cast<size_t>(Phase::kVision)]),
+              ms(a.phases[static_cast<size_t>(Phase::kPrefill)]),
+              ms(a.phases[static_cast<size_t>(Phase::kDecode)]),
+              ms(a.phases[static_cast<size_t>(Phase::kPrune)]));
+  std::printf("per model call (%zu calls, ms): mean %.2f, p90 %.2f; window starts: mean %.2f\n",
+              s.generation.steps, ms(s.generation.total), s.generation.total.p90 * 1e3,
+              ms(s.window_boundary.total));
 }
 
 }  // namespace
 
 void add_demo_command(CLI::App& app) {
-  auto* cmd =
-      app.add_subcommand("demo", "Synthesise (or reuse) the tiny backbone and run one turn");
-  auto dir = std::make_shared<std::string>("out/demo");
-  auto threads = std::make_shared<int>(0);
-  cmd->add_option("--dir", *dir, "working directory")->capture_default_str();
-  cmd->add_option("--threads", *threads, "CPU threads (0 = all)");
-  cmd->callback([dir, threads] {
-    SynthOptions synth;
-    synth.preset = "tiny";
-    synth.out_dir = *dir + "/tiny";
-    const auto files = synthesize_backbone(synth);
-    std::printf("backbone: %s + %s (%s)\n", files.llm_path.c_str(), files.vision_path.c_str(),
-                files.reused ? "reused" : "synthesised");
+  auto a = std::make_shared<DemoArgs>();
+  auto* cmd = app.add_subcommand(
+      "demo", "Closed-loop evaluation of the shipped reference model on procedural val_unseen");
+  cmd->add_option("--model-dir", a->model_dir, "folder with llm.gguf and vision.gguf")
+      ->capture_default_str();
+  cmd->add_option("--episodes", a->episodes, "the first N val_unseen episodes")
+      ->capture_default_str();
+  cmd->add_flag("--full", a->full, "all 1839 val_unseen episodes");
+  cmd->add_option("--out", a->out, "episodes, results and maps go here (a rerun resumes)")
+      ->capture_default_str();
+  cmd->add_option("--threads", a->threads, "CPU threads (0 = all)");
+  cmd->callback([a] {
+    namespace fs = std::filesystem;
+    fs::create_directories(a->out);
+    eval::EvalOptions o;
+    o.episodes_path = (fs::path(a->out) / "val_unseen.json.gz").string();
+    if (!fs::exists(o.episodes_path)) {
+      eval::EpisodesOptions g;
+      g.split = "val_unseen";
+      g.seed = 0;
+      g.out_path = o.episodes_path;
+      eval::write_episode_files(g);
+    }
     RuntimeOptions runtime;
-    runtime.threads = *threads;
-    LanguageModel::Options llm_options;
-    llm_options.tap_layer = 3;
-    auto llm = LanguageModel::load(files.llm_path, llm_options, runtime);
-    auto vision = VisionEncoder::load(files.vision_path, runtime);
-    std::vector<Image> memory = {corridor_frame(0, 640, 480), corridor_frame(1, 640, 480)};
-    const std::string instruction =
-        "Walk down the hallway past the red block and stop at the kitchen door.";
-    std::printf(
-        "instruction: %s\nframes: 2 memory + 1 current, 640x480 (random-weight model: "
-        "the actions are not meaningful yet)\n",
-        instruction.c_str());
-    const auto report =
-        run_first_turn(*llm, *vision, instruction, memory, corridor_frame(2, 640, 480), true, 16);
-    print_turn(report);
+    runtime.threads = a->threads;
+    const std::string llm_path = (fs::path(a->model_dir) / "llm.gguf").string();
+    const std::string vision_path = (fs::path(a->model_dir) / "vision.gguf").string();
+    auto llm = LanguageModel::load(llm_path, LanguageModel::Options{}, runtime);
+    auto vision = VisionEncoder::load(vision_path, runtime);
+    auto driver = Driver::create(*vision, *llm, train::reference_driver_options());
+    std::printf("model: %s + %s\n", llm_path.c_str(), vision_path.c_str());
+    std::fflush(stdout);
+
+    o.agent_name = "driver";
+    o.limit = a->full ? 0 : a->episodes;
+    o.out_dir = (fs::path(a->out) / (a->full ? "val_unseen-full" : "val_unseen-first-" +
+                                                                         std::to_string(a->episodes)))
+                    .string();
+    o.write_maps = true;
+    o.camera = train::reference_camera();
+    telemetry::PhaseAggregator latency;
+    const auto summary = eval::run_eval(
+        o, eval::driver_agent_factory(*driver, [&latency](const eval::Episode&, const StepResult& s) {
+          latency.add(bench::step_record(s));
+        }));
+    eval::print_summary_table(stdout, summary);
+    if (!latency.records().empty()) print_latency(latency.summary());
+    std::printf("results and maps: %s\n", o.out_dir.c_str());
   });
 }
 

@@ -26,6 +26,7 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--llm-layers", opts->llm_layers, "override the preset's LLM depth");
   cmd->add_option("--vision-layers", opts->vision_layers, "override the preset's tower depth");
   cmd->add_option("--vocab", opts->vocab_path, "Qwen2 tokenizer GGUF (default: the bundle's)");
+  cmd->add_flag("--tied-output", opts->tied_output, "no output.weight: the LM head is token_embd");
   auto parts = std::make_shared<std::string>("llm,vision");
   cmd->add_option("--parts", *parts, "which files to write: llm, vision or llm,vision")
       ->capture_default_str();

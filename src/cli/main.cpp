@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   edgevln::cli::add_quantize_command(app);
   edgevln::cli::add_serve_command(app);
   edgevln::cli::add_bench_command(app);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

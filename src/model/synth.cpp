@@ -101,7 +101,8 @@ std::string recipe(const SynthOptions& o, const char* part) {
   return std::string(part) + ";preset=" + o.preset + ";seed=" + std::to_string(o.seed) +
          ";ffn=" + ggml_type_name(o.ffn_type) + ";weights=" + ggml_type_name(o.weight_type) +
          ";layers=" + std::to_string(o.llm_layers) +
-         ";vision_layers=" + std::to_string(o.vision_layers) + ";v1";
+         ";vision_layers=" + std::to_string(o.vision_layers) + (o.tied_output ? ";tied" : "") +
+         ";v1";
 }
 
 bool has_recipe(const std::string& path, const std::string& wanted) {
@@ -151,7 +152,7 @@ void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o
     plan.push_back({name("ffn_down.weight"), o.ffn_type, {f, e}, Init::Uniform, std_w});
   }
   plan.push_back({"output_norm.weight", GGML_TYPE_F32, {e}, Init::Ones, 0});
-  plan.push_back({"output.weight", w, {e, v}, Init::Uniform, std_w});
+  if (!o.tied_output) plan.push_back({"output.weight", w, {e, v}, Init::Uniform, std_w});
   write_tensors(writer, plan, o.seed, progress);
 }
 

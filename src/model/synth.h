@@ -21,6 +21,7 @@ struct SynthOptions {
   // Overrides of the preset's LLM depth, for mid-size benchmarks (0 = preset).
   uint32_t llm_layers = 0;
   uint32_t vision_layers = 0;  // likewise for the vision tower (stored = used)
+  bool tied_output = false;    // no output.weight: the head is token_embd (smaller files)
 };
 
 struct SynthResult {

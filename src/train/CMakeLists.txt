@@ -1,3 +1,4 @@
 target_sources(edgevln PRIVATE
+  reference-model.cpp
   rollout-recorder.cpp
   window-sequences.cpp)

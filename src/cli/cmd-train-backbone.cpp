@@ -1,0 +1,35 @@
+// `edgevln train-backbone`: the reference model's recipe (src/train/imitation-run.h).
+#include "cli/commands.h"
+#include "train/imitation-run.h"
+
+namespace edgevln::cli {
+
+void add_train_backbone_command(CLI::App& app) {
+  auto o = std::make_shared<train::ImitationRunOptions>();
+  auto* cmd = app.add_subcommand(
+      "train-backbone", "Train the LLM by imitation of the simulator's expert, then on-policy rounds");
+  cmd->add_option("--init", o->init_llm, "initial LLM GGUF (edgevln synth)")->required();
+  cmd->add_option("--vision", o->vision, "vision GGUF, kept frozen")->required();
+  cmd->add_option("--episodes", o->episodes_path, "train split episodes .json(.gz)")->required();
+  cmd->add_option("--val", o->val_path, "held-out episodes evaluated after each round");
+  cmd->add_option("--val-count", o->val_count, "held-out episodes per evaluation")
+      ->capture_default_str();
+  cmd->add_option("--episodes-per-round", o->episodes_per_round, "rollouts per round")
+      ->capture_default_str();
+  cmd->add_option("--rounds", o->rounds, "rounds (the first imitates the expert)")
+      ->capture_default_str();
+  cmd->add_option("--epochs", o->epochs, "epochs per round over all rounds' windows")
+      ->capture_default_str();
+  cmd->add_option("--lr", o->learning_rate, "AdamW learning rate")->capture_default_str();
+  cmd->add_option("--accumulate", o->accumulate, "sequences per optimizer step")
+      ->capture_default_str();
+  cmd->add_option("--seed", o->seed, "seed of the episode order and the trainer")
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "CPU threads")->capture_default_str();
+  cmd->add_option("--width", o->camera.width, "camera width in pixels")->capture_default_str();
+  cmd->add_option("--height", o->camera.height, "camera height in pixels")->capture_default_str();
+  cmd->add_option("--out", o->out_dir, "output directory (a rerun resumes it)")->required();
+  cmd->callback([o] { g_exit_status = train::run_imitation(*o); });
+}
+
+}  // namespace edgevln::cli

@@ -1,0 +1,240 @@
+#include "train/imitation-run.h"
+
+#include <edgevln/edgevln.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "common/atomic-file.h"
+#include "common/splitmix64.h"
+#include "eval/driver-agent.h"
+#include "eval/episode-io.h"
+#include "eval/evaluator.h"
+#include "eval/progress-bar.h"
+#include "train/backbone-trainer.h"
+#include "train/rollout-recorder.h"
+#include "train/window-sequences.h"
+
+namespace edgevln::train {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+struct Progress {
+  int round = 0;        // the round being trained
+  int epochs_done = 0;  // of that round
+};
+
+Progress read_progress(const std::string& path) {
+  Progress p;
+  if (!fs::exists(path)) return p;
+  try {
+    const auto j = nlohmann::json::parse(read_file(path));
+    p.round = j.at("round").get<int>();
+    p.epochs_done = j.at("epochs_done").get<int>();
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path + ": " + e.what() + " (expected {\"round\": N, \"epochs_done\": N})");
+  }
+  return p;
+}
+
+void write_progress(const std::string& path, const Progress& p) {
+  write_file_atomic(path, nlohmann::json{{"round", p.round}, {"epochs_done", p.epochs_done}}.dump() + "\n");
+}
+
+void append_curve(const std::string& path, const nlohmann::json& line) {
+  const std::string text = fs::exists(path) ? read_file(path) : std::string();
+  write_file_atomic(path, text + line.dump() + "\n");
+}
+
+// Round r trains on its own slice of the train episodes, in a seeded order.
+std::vector<eval::Episode> round_episodes(const std::vector<eval::Episode>& all, int round,
+                                          int count, uint64_t seed) {
+  std::vector<size_t> order(all.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  uint64_t state = seed ^ 0xD1B54A32D192ED03ull;
+  for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[splitmix64(&state) % i]);
+  std::vector<eval::Episode> chosen;
+  for (int k = 0; k < count && !all.empty(); ++k)
+    chosen.push_back(all[order[(static_cast<size_t>(round) * count + k) % all.size()]]);
+  return chosen;
+}
+
+struct CollectResult {
+  int episodes = 0, successes = 0;
+  size_t steps = 0, windows = 0, labels = 0;
+};
+
+// Rolls the episodes out with the expert (student null) or the driver, recording windows.
+CollectResult collect(const std::vector<eval::Episode>& episodes, VisionEncoder& vision,
+                      Driver* student, const WindowSequenceBuilder& builder,
+                      const eval::EvalOptions& eval_options, const std::string& label,
+                      bool progress, std::vector<TrainingSequence>* out) {
+  RolloutRecorder recorder(vision, student, RecordOptions{});
+  CollectResult r;
+  eval::ProgressBar bar(static_cast<int>(episodes.size()), 0, progress, label);
+  for (const auto& episode : episodes) {
+    const auto run = eval::run_episode(episode, {}, recorder, eval_options);
+    const auto windows = builder.build(recorder.finish());
+    for (const auto& w : windows) r.labels += w.labels.size();
+    r.windows += windows.size();
+    r.steps += run.result.actions.size();
+    out->insert(out->end(), windows.begin(), windows.end());
+    ++r.episodes;
+    r.successes += run.result.success ? 1 : 0;
+    bar.update(r.episodes, r.successes, r.successes);
+  }
+  bar.finish();
+  return r;
+}
+
+nlohmann::json collect_json(const CollectResult& c) {
+  return {{"episodes", c.episodes},
+          {"success_rate", c.episodes ? static_cast<double>(c.successes) / c.episodes : 0.0},
+          {"mean_steps", c.episodes ? static_cast<double>(c.steps) / c.episodes : 0.0},
+          {"windows", c.windows},
+          {"labels", c.labels}};
+}
+
+std::string round_dir(const std::string& out, int round) {
+  return (fs::path(out) / ("round-" + std::to_string(round))).string();
+}
+
+}  // namespace
+
+int run_imitation(const ImitationRunOptions& o) {
+  if (o.rounds < 1 || o.epochs < 1 || o.episodes_per_round < 1)
+    throw Error("train-backbone: --rounds, --epochs and --episodes-per-round must be >= 1");
+  const auto start = Clock::now();
+  make_directories(o.out_dir);
+  const std::string state_path = (fs::path(o.out_dir) / "state.json").string();
+  const std::string checkpoint_path = (fs::path(o.out_dir) / "checkpoint.gguf").string();
+  const std::string curve_path = (fs::path(o.out_dir) / "curve.jsonl").string();
+  const Progress resume = read_progress(state_path);
+
+  RuntimeOptions runtime;
+  runtime.threads = o.threads;
+  auto vision = VisionEncoder::load(o.vision, runtime);
+  auto init_llm = LanguageModel::load(o.init_llm, LanguageModel::Options{}, runtime);
+  const DriverOptions driver_options = reference_driver_options();
+  const WindowSequenceBuilder builder(*init_llm, driver_options, vision->tokens_per_frame());
+
+  TrainerOptions topt;
+  topt.optimizer.learning_rate = o.learning_rate;
+  topt.optimizer.clip_norm = 1.0f;
+  topt.accumulation = o.accumulate;
+  topt.seed = o.seed;
+  topt.threads = o.threads;
+  topt.candidates = builder.candidate_tokens();
+  auto trainer = BackboneTrainer::create(o.init_llm, topt);
+  if (resume.round > 0 || resume.epochs_done > 0) trainer->load_checkpoint(checkpoint_path);
+
+  eval::EvalOptions rollout;
+  rollout.camera = o.camera;
+  rollout.progress = false;
+  rollout.agent_name = "train";
+  const auto train_set = eval::read_episodes(o.episodes_path).episodes;
+
+  // Held-out expert windows: the loss curve's validation column.
+  std::vector<TrainingSequence> held_out;
+  if (!o.val_path.empty()) {
+    auto val = eval::read_episodes(o.val_path).episodes;
+    val.resize(std::min<size_t>(val.size(), 50));
+    collect(val, *vision, nullptr, builder, rollout, "held-out expert windows", o.progress,
+            &held_out);
+  }
+
+  std::vector<TrainingSequence> data;
+  for (int round = 0; round < o.rounds; ++round) {
+    const auto episodes = round_episodes(train_set, round, o.episodes_per_round, o.seed);
+    // Rounds before the resumed one are collected again: collection is deterministic.
+    std::unique_ptr<LanguageModel> student_llm;
+    std::unique_ptr<Driver> student;
+    if (round > 0) {
+      student_llm = LanguageModel::load(round_dir(o.out_dir, round - 1) + "/llm.gguf",
+                                        LanguageModel::Options{}, runtime);
+      student = Driver::create(*vision, *student_llm, driver_options);
+    }
+    const auto collected =
+        collect(episodes, *vision, student.get(), builder, rollout,
+                "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress,
+                &data);
+    if (round < resume.round) continue;
+    if (round > resume.round || resume.epochs_done == 0)
+      append_curve(curve_path, {{"round", round}, {"collect", collect_json(collected)}});
+
+    for (int epoch = round == resume.round ? resume.epochs_done : 0; epoch < o.epochs; ++epoch) {
+      const auto stats = trainer->train_epoch(data, [&](const TrainProgress& p) {
+        if (o.progress && (p.done % 50 == 0 || p.done == p.total))
+          std::fprintf(stderr, "\rround %d epoch %d: %d/%d sequences, loss %.4f", round,
+                       epoch + 1, p.done, p.total, p.mean_loss);
+      });
+      if (o.progress) std::fprintf(stderr, "\n");
+      nlohmann::json line{{"round", round},
+                          {"epoch", epoch + 1},
+                          {"train_loss", stats.mean_loss},
+                          {"train_accuracy", stats.accuracy},
+                          {"sequences", data.size()},
+                          {"wall_s", std::chrono::duration<double>(Clock::now() - start).count()}};
+      if (!held_out.empty()) {
+        const auto v = trainer->evaluate(held_out);
+        line["val_loss"] = v.mean_loss;
+        line["val_accuracy"] = v.accuracy;
+      }
+      trainer->save_checkpoint(checkpoint_path);
+      write_progress(state_path, {round, epoch + 1});
+      append_curve(curve_path, line);
+    }
+
+    const std::string dir = round_dir(o.out_dir, round);
+    make_directories(dir);
+    trainer->export_gguf(dir + "/llm.gguf");
+    if (!o.val_path.empty()) {
+      auto llm = LanguageModel::load(dir + "/llm.gguf", LanguageModel::Options{}, runtime);
+      auto driver = Driver::create(*vision, *llm, driver_options);
+      eval::EvalOptions val = rollout;
+      val.episodes_path = o.val_path;
+      val.limit = o.val_count;
+      val.out_dir = dir + "/val";
+      val.agent_name = "driver";
+      val.progress = o.progress;
+      const auto s = eval::run_eval(val, eval::driver_agent_factory(*driver));
+      append_curve(curve_path, {{"round", round},
+                                {"val_closed_loop",
+                                 {{"episodes", s.episodes},
+                                  {"sr", s.success},
+                                  {"osr", s.oracle_success},
+                                  {"spl", s.spl},
+                                  {"ne", s.ne}}}});
+    }
+    write_progress(state_path, {round + 1, 0});
+  }
+
+  const std::string last = round_dir(o.out_dir, o.rounds - 1);
+  fs::copy_file(last + "/llm.gguf", fs::path(o.out_dir) / "llm.gguf",
+                fs::copy_options::overwrite_existing);
+  fs::copy_file(o.vision, fs::path(o.out_dir) / "vision.gguf", fs::copy_options::overwrite_existing);
+  const nlohmann::json recipe{
+      {"init", o.init_llm},
+      {"vision", o.vision},
+      {"episodes", o.episodes_path},
+      {"val", o.val_path},
+      {"val_count", o.val_count},
+      {"episodes_per_round", o.episodes_per_round},
+      {"rounds", o.rounds},
+      {"epochs", o.epochs},
+      {"lr", o.learning_rate},
+      {"accumulate", o.accumulate},
+      {"seed", o.seed},
+      {"threads", o.threads},
+      {"camera", {{"width", o.camera.width}, {"height", o.camera.height}, {"hfov_deg", o.camera.hfov_deg}}},
+      {"wall_s_this_run", std::chrono::duration<double>(Clock::now() - start).count()}};
+  write_file_atomic((fs::path(o.out_dir) / "recipe.json").string(), recipe.dump(2) + "\n");
+  return 0;
+}
+
+}  // namespace edgevln::train

@@ -1,0 +1,39 @@
+// `edgevln train-backbone`: imitation of the simulator's expert, then on-policy rounds
+// (DAgger: the driver runs the model of the previous round, the expert relabels the states it
+// reaches, and training continues on all rounds' windows). Every round ends with a closed-loop
+// evaluation on held-out episodes. Resumable: a rerun with the same arguments continues after
+// the last finished epoch.
+//
+// Output directory: state.json (progress), checkpoint.gguf (trainer state), curve.jsonl (one
+// line per epoch and per round evaluation), round-K/llm.gguf and round-K/val/ (evaluation
+// results), and at the end llm.gguf + vision.gguf (the trained pair) and recipe.json.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "train/reference-model.h"
+
+namespace edgevln::train {
+
+struct ImitationRunOptions {
+  std::string init_llm, vision;  // `edgevln synth` output: the initial LLM and the frozen vision
+  std::string episodes_path;     // train split
+  std::string val_path;          // held-out split evaluated after each round; empty: none
+  int val_count = 100;
+  int episodes_per_round = 500;
+  int rounds = 3;  // round 0 imitates the expert, the others are on-policy
+  int epochs = 2;  // per round, over every round's windows so far
+  float learning_rate = 1e-3f;
+  int accumulate = 8;  // sequences per optimizer step
+  uint64_t seed = 0;
+  int threads = 2;
+  sim::CameraConfig camera = reference_camera();
+  std::string out_dir;
+  bool progress = true;
+};
+
+// Runs or resumes the whole recipe; returns 0.
+int run_imitation(const ImitationRunOptions& options);
+
+}  // namespace edgevln::train
