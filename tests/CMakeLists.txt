@@ -12,7 +12,7 @@ function(edgevln_add_test name)
                                           LABELS "${ARG_LABELS}")
 endfunction()
 
-foreach(domain common model vision llm driver prune sim eval telemetry bench-run quant convert serve cli parity)
+foreach(domain common model vision llm driver prune sim eval telemetry bench-run quant convert serve train cli parity)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${domain}/CMakeLists.txt)
     add_subdirectory(${domain})
   endif()

@@ -16,7 +16,8 @@ void add_synth_command(CLI::App& app) {
   auto opts = std::make_shared<SynthOptions>();
   auto ffn = std::make_shared<std::string>("f16");
   auto weights = std::make_shared<std::string>("f16");
-  cmd->add_option("--preset", opts->preset, "tiny | parity-small | parity-384 | streamvln-8b")
+  cmd->add_option("--preset", opts->preset,
+                  "tiny | micro | parity-small | parity-384 | streamvln-8b")
       ->capture_default_str();
   cmd->add_option("--ffn-type", *ffn, "ggml type of ffn_gate/up/down (f16, q8_0, iq4_nl, ...)")
       ->capture_default_str();

@@ -69,7 +69,8 @@ LlmConfig read_llm_config(const GgufFile& file) {
   const int64_t kv = e / c.n_head * c.n_head_kv;
   file.require_tensor("token_embd.weight", {e, v});
   file.require_tensor("output_norm.weight", {e}, kFloatTypes);
-  file.require_tensor("output.weight", {e, v});
+  // Absent output.weight = tied to token_embd, as llama.cpp's qwen2 loader reads it.
+  if (file.find_tensor("output.weight")) file.require_tensor("output.weight", {e, v});
   for (uint32_t l = 0; l < c.n_layer; ++l) {
     file.require_tensor(llm_layer_tensor(l, "attn_norm.weight"), {e}, kFloatTypes);
     file.require_tensor(llm_layer_tensor(l, "attn_q.weight"), {e, e});

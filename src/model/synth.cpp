@@ -33,12 +33,14 @@ struct Preset {
 Preset find_preset(const std::string& name) {
   // Widths are multiples of 256 so that every ggml type, K-quants included, fits the FFN rows.
   if (name == "tiny") return {{4, 256, 512, 4, 2, 152064}, {112, 14, 64, 128, 2, 3, 2, 256}};
+  // Small enough for the trainer's gradient checks and overfit tests (src/train).
+  if (name == "micro") return {{2, 64, 128, 4, 2, 152064}, {42, 14, 32, 64, 2, 2, 2, 64}};
   if (name == "parity-small") return {{2, 256, 512, 4, 2, 152064}, {42, 14, 32, 64, 2, 2, 2, 256}};
   if (name == "parity-384") return {{2, 256, 512, 4, 2, 152064}, {384, 14, 64, 96, 4, 3, 2, 256}};
   if (name == "streamvln-8b")
     return {{28, 3584, 18944, 28, 4, 152064}, {384, 14, 1152, 4304, 16, 26, 26, 3584}};
   throw Error("synth: unknown preset '" + name +
-              "' (expected tiny, parity-small, parity-384 or streamvln-8b)");
+              "' (expected tiny, micro, parity-small, parity-384 or streamvln-8b)");
 }
 
 // Deterministic across machines and standard libraries: SplitMix64 seeded per tensor name.
@@ -101,7 +103,8 @@ std::string recipe(const SynthOptions& o, const char* part) {
   return std::string(part) + ";preset=" + o.preset + ";seed=" + std::to_string(o.seed) +
          ";ffn=" + ggml_type_name(o.ffn_type) + ";weights=" + ggml_type_name(o.weight_type) +
          ";layers=" + std::to_string(o.llm_layers) +
-         ";vision_layers=" + std::to_string(o.vision_layers) + ";v1";
+         ";vision_layers=" + std::to_string(o.vision_layers) + (o.tied_output ? ";tied" : "") +
+         ";v1";
 }
 
 bool has_recipe(const std::string& path, const std::string& wanted) {
@@ -151,7 +154,7 @@ void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o
     plan.push_back({name("ffn_down.weight"), o.ffn_type, {f, e}, Init::Uniform, std_w});
   }
   plan.push_back({"output_norm.weight", GGML_TYPE_F32, {e}, Init::Ones, 0});
-  plan.push_back({"output.weight", w, {e, v}, Init::Uniform, std_w});
+  if (!o.tied_output) plan.push_back({"output.weight", w, {e, v}, Init::Uniform, std_w});
   write_tensors(writer, plan, o.seed, progress);
 }
 

@@ -10,7 +10,7 @@
 namespace edgevln {
 
 struct SynthOptions {
-  std::string preset = "tiny";  // tiny | parity-small | parity-384 | streamvln-8b
+  std::string preset = "tiny";  // tiny | micro | parity-small | parity-384 | streamvln-8b
   ggml_type ffn_type = GGML_TYPE_F16;
   ggml_type weight_type = GGML_TYPE_F16;  // every other matrix (norms and biases stay F32)
   uint64_t seed = 0;
@@ -21,6 +21,8 @@ struct SynthOptions {
   // Overrides of the preset's LLM depth, for mid-size benchmarks (0 = preset).
   uint32_t llm_layers = 0;
   uint32_t vision_layers = 0;  // likewise for the vision tower (stored = used)
+  // No output.weight: the LLM's output projection is its token embedding (as llama.cpp reads it).
+  bool tied_output = false;
 };
 
 struct SynthResult {

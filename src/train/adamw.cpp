@@ -1,0 +1,115 @@
+#include "train/adamw.h"
+
+#include <edgevln/edgevln.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace edgevln::train {
+
+ParameterState::ParameterState(ggml_tensor* w, bool decay_)
+    : weight(w), row_length(w->ne[0]), rows(ggml_nrows(w)), decay(decay_) {
+  const auto n = static_cast<size_t>(ggml_nelements(w));
+  grad.assign(n, 0.0f);
+  m.assign(n, 0.0f);
+  v.assign(n, 0.0f);
+  active.assign(static_cast<size_t>(rows), 0);
+  touched.assign(static_cast<size_t>(rows), 0);
+}
+
+void ParameterState::add_row(int64_t row, const float* gradient) {
+  float* g = grad.data() + row * row_length;
+  for (int64_t i = 0; i < row_length; ++i) g[i] += gradient[i];
+  if (!touched[static_cast<size_t>(row)]) {
+    touched[static_cast<size_t>(row)] = 1;
+    touched_rows.push_back(row);
+  }
+}
+
+void ParameterState::add_all(const float* gradient) {
+  for (int64_t r = 0; r < rows; ++r) add_row(r, gradient + r * row_length);
+}
+
+void ParameterState::recompute_active() {
+  for (int64_t r = 0; r < rows; ++r) {
+    const float* row = v.data() + r * row_length;
+    active[static_cast<size_t>(r)] =
+        std::any_of(row, row + row_length, [](float x) { return x != 0; });
+  }
+}
+
+AdamW::AdamW(const std::vector<ggml_tensor*>& weights, const AdamWOptions& options)
+    : options_(options) {
+  for (ggml_tensor* w : weights) parameters_.emplace_back(w, ggml_n_dims(w) >= 2);
+}
+
+ParameterState& AdamW::state_of(const ggml_tensor* weight) {
+  for (auto& p : parameters_)
+    if (p.weight == weight) return p;
+  throw Error(std::string("trainer: no optimizer state for tensor '") + weight->name + "'");
+}
+
+bool AdamW::has_gradient() const {
+  for (const auto& p : parameters_)
+    if (!p.touched_rows.empty()) return true;
+  return false;
+}
+
+void AdamW::clear_gradients() {
+  for (auto& p : parameters_) {
+    for (int64_t r : p.touched_rows) {
+      std::fill_n(p.grad.begin() + r * p.row_length, p.row_length, 0.0f);
+      p.touched[static_cast<size_t>(r)] = 0;
+    }
+    p.touched_rows.clear();
+  }
+}
+
+double AdamW::step(int sequences) {
+  // Rows in ascending order: the arithmetic must not depend on the order sequences used them.
+  double sum_squares = 0;
+  for (auto& p : parameters_) {
+    std::sort(p.touched_rows.begin(), p.touched_rows.end());
+    for (int64_t r : p.touched_rows) {
+      const float* g = p.grad.data() + r * p.row_length;
+      for (int64_t i = 0; i < p.row_length; ++i) sum_squares += double(g[i]) * double(g[i]);
+    }
+  }
+  const double norm = std::sqrt(sum_squares) / sequences;
+  double scale = 1.0 / sequences;
+  if (options_.clip_norm > 0 && norm > options_.clip_norm) scale *= options_.clip_norm / norm;
+  ++steps_;
+  const auto t = static_cast<double>(steps_);
+  const auto bc1 = static_cast<float>(1.0 - std::pow(double(options_.beta1), t));
+  const auto bc2 = static_cast<float>(1.0 - std::pow(double(options_.beta2), t));
+  const float b1 = options_.beta1, b2 = options_.beta2, lr = options_.learning_rate;
+  const auto g_scale = static_cast<float>(scale);
+  for (auto& p : parameters_) {
+    const float wd = p.decay ? options_.weight_decay : 0.0f;
+    float* w = static_cast<float*>(p.weight->data);
+    for (int64_t r = 0; r < p.rows; ++r) {
+      const auto ri = static_cast<size_t>(r);
+      const bool update = p.touched[ri] || p.active[ri];
+      if (!update && wd == 0.0f) continue;
+      const int64_t begin = r * p.row_length, end = begin + p.row_length;
+      if (!update) {
+        for (int64_t i = begin; i < end; ++i) w[i] -= lr * (wd * w[i]);
+        continue;
+      }
+      for (int64_t i = begin; i < end; ++i) {
+        const float g = p.grad[static_cast<size_t>(i)] * g_scale;
+        float& m = p.m[static_cast<size_t>(i)];
+        float& v = p.v[static_cast<size_t>(i)];
+        m = b1 * m + (1.0f - b1) * g;
+        v = b2 * v + (1.0f - b2) * g * g;
+        const float m_hat = m / bc1, v_hat = v / bc2;
+        w[i] -= lr * (wd * w[i] + m_hat / (std::sqrt(v_hat) + options_.eps));
+      }
+      p.active[ri] = 1;
+    }
+  }
+  clear_gradients();
+  return norm;
+}
+
+}  // namespace edgevln::train

@@ -1,0 +1,342 @@
+#include "train/backbone-trainer.h"
+
+#include <edgevln/edgevln.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numeric>
+#include <thread>
+
+#include "common/splitmix64.h"
+#include "ggml-alloc.h"
+#include "ggml-cpu.h"
+#include "model/gguf-file.h"
+#include "train/checkpoint.h"
+#include "train/llm-weights.h"
+#include "train/sequence-check.h"
+#include "train/training-graph.h"
+
+namespace edgevln::train {
+
+namespace {
+
+struct PassResult {
+  float loss = 0;
+  int labels = 0, correct = 0;
+};
+
+class GgmlBackboneTrainer final : public BackboneTrainer {
+ public:
+  GgmlBackboneTrainer(const std::string& init_gguf, const TrainerOptions& options);
+  ~GgmlBackboneTrainer() override;
+
+  const LlmConfig& config() const override { return weights_.config(); }
+  int64_t step() const override { return optimizer_.steps(); }
+  int64_t epoch() const override { return counters_.epoch; }
+  EpochStats train_epoch(const std::vector<TrainingSequence>& sequences,
+                         const TrainProgressFn& progress) override;
+  EpochStats evaluate(const std::vector<TrainingSequence>& sequences) override;
+  ForwardResult forward(const TrainingSequence& sequence, int layer) override;
+  std::vector<float> gradient(const TrainingSequence& sequence, const std::string& tensor,
+                              const std::vector<int64_t>& indices) override;
+  float& weight(const std::string& tensor, int64_t index) override;
+  void save_checkpoint(const std::string& path) const override;
+  void load_checkpoint(const std::string& path) override;
+  void export_gguf(const std::string& path, const ExportOptions& options) const override;
+
+ private:
+  // One forward (and with `backward`, the gradient accumulated into the optimizer state).
+  PassResult run(const TrainingSequence& s, const std::string& where, bool backward, int tap_layer,
+                 ForwardResult* out);
+  void fill_inputs(const SequenceGraph& g, const TrainingSequence& s);
+  void accumulate(const SequenceGraph& g, const TrainingSequence& s);
+  std::vector<size_t> epoch_order(size_t count) const;
+
+  TrainerOptions options_;
+  GgufFile init_;
+  LlmWeights weights_;
+  AdamW optimizer_;
+  TrainingCounters counters_;
+  ggml_backend_t backend_ = nullptr;
+  ggml_gallocr_t allocator_ = nullptr;
+};
+
+GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
+                                         const TrainerOptions& options)
+    : options_(options),
+      init_(init_gguf),
+      weights_(init_),
+      optimizer_(weights_.tensors(), options.optimizer) {
+  const auto n_vocab = static_cast<int64_t>(weights_.config().n_vocab);
+  for (size_t i = 0; i < options_.candidates.size(); ++i) {
+    const int32_t t = options_.candidates[i];
+    if (t < 0 || t >= n_vocab)
+      throw Error("trainer: candidate token " + std::to_string(t) + " is outside the " +
+                  std::to_string(n_vocab) + "-token vocabulary of " + init_gguf);
+    if (std::count(options_.candidates.begin(), options_.candidates.end(), t) > 1)
+      throw Error("trainer: candidate token " + std::to_string(t) + " is listed twice");
+  }
+  if (options_.accumulation < 1)
+    throw Error("trainer: accumulation is " + std::to_string(options_.accumulation) +
+                ", expected >= 1 sequence per optimizer step");
+  counters_.seed = options_.seed;
+  backend_ = ggml_backend_cpu_init();
+  const int threads = options_.threads > 0
+                          ? options_.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  ggml_backend_cpu_set_n_threads(backend_, threads);
+  allocator_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
+}
+
+GgmlBackboneTrainer::~GgmlBackboneTrainer() {
+  ggml_gallocr_free(allocator_);
+  ggml_backend_free(backend_);
+}
+
+void GgmlBackboneTrainer::fill_inputs(const SequenceGraph& g, const TrainingSequence& s) {
+  const auto n = static_cast<int64_t>(s.tokens.size());
+  const int64_t e = weights_.config().n_embd;
+  const size_t row_bytes = static_cast<size_t>(e) * sizeof(float);
+  // Input rows as llama.cpp's build_inp_embd: get_rows of token_embd, or batch.embd rows.
+  std::vector<float> rows(static_cast<size_t>(n * e));
+  const float* table = f32_data(weights_.token_embd());
+  const float* image = s.image_rows.data();
+  for (int64_t p = 0; p < n; ++p) {
+    const int32_t t = s.tokens[static_cast<size_t>(p)];
+    const float* src = t == -1 ? image : table + static_cast<int64_t>(t) * e;
+    if (t == -1) image += e;
+    std::memcpy(rows.data() + p * e, src, row_bytes);
+  }
+  ggml_backend_tensor_set(g.input_rows, rows.data(), 0, rows.size() * sizeof(float));
+
+  std::vector<int32_t> positions(static_cast<size_t>(n));
+  std::iota(positions.begin(), positions.end(), 0);
+  ggml_backend_tensor_set(g.positions, positions.data(), 0, positions.size() * sizeof(int32_t));
+  std::vector<float> mask(static_cast<size_t>(n * n), 0.0f);
+  for (int64_t q = 0; q < n; ++q)
+    std::fill(mask.begin() + q * n + q + 1, mask.begin() + (q + 1) * n,
+              -std::numeric_limits<float>::infinity());
+  ggml_backend_tensor_set(g.mask, mask.data(), 0, mask.size() * sizeof(float));
+  ggml_backend_tensor_set(g.label_rows, s.label_positions.data(), 0,
+                          s.label_positions.size() * sizeof(int32_t));
+
+  if (g.output_rows) {
+    const float* head = f32_data(weights_.output());
+    for (size_t j = 0; j < options_.candidates.size(); ++j)
+      ggml_backend_tensor_set(g.output_rows, head + int64_t(options_.candidates[j]) * e,
+                              j * row_bytes, row_bytes);
+  }
+  const auto columns = static_cast<size_t>(g.targets->ne[0]);
+  std::vector<float> targets(columns * s.labels.size(), 0.0f);
+  for (size_t i = 0; i < s.labels.size(); ++i)
+    targets[i * columns + static_cast<size_t>(target_column(s.labels[i], options_.candidates))] =
+        1.0f;
+  ggml_backend_tensor_set(g.targets, targets.data(), 0, targets.size() * sizeof(float));
+}
+
+// Gathered rows carry their gradient back to the table rows they came from (get_rows_back).
+void GgmlBackboneTrainer::accumulate(const SequenceGraph& g, const TrainingSequence& s) {
+  for (ggml_tensor* w : weights_.tensors())
+    if (ggml_tensor* grad = ggml_graph_get_grad(g.graph, w))
+      optimizer_.state_of(w).add_all(f32_data(grad));
+  const int64_t e = weights_.config().n_embd;
+  ParameterState& embd = optimizer_.state_of(weights_.token_embd());
+  const float* input_grad = f32_data(ggml_graph_get_grad(g.graph, g.input_rows));
+  for (size_t p = 0; p < s.tokens.size(); ++p)
+    if (s.tokens[p] != -1) embd.add_row(s.tokens[p], input_grad + static_cast<int64_t>(p) * e);
+  if (g.output_rows) {
+    ParameterState& head = optimizer_.state_of(weights_.output());
+    const float* head_grad = f32_data(ggml_graph_get_grad(g.graph, g.output_rows));
+    for (size_t j = 0; j < options_.candidates.size(); ++j)
+      head.add_row(options_.candidates[j], head_grad + static_cast<int64_t>(j) * e);
+  }
+}
+
+PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string& where,
+                                    bool backward, int tap_layer, ForwardResult* out) {
+  check_sequence(s, weights_.config(), options_.candidates, where);
+  GraphShape shape;
+  shape.positions = static_cast<int>(s.tokens.size());
+  shape.labels = static_cast<int>(s.labels.size());
+  shape.candidates = static_cast<int>(options_.candidates.size());
+  shape.tap_layer = tap_layer;
+  shape.backward = backward;
+  SequenceGraph g = build_sequence_graph(weights_, shape);
+  PassResult result;
+  try {
+    if (!ggml_gallocr_alloc_graph(allocator_, g.graph))
+      throw Error(where + ": cannot allocate the compute graph of " +
+                  std::to_string(shape.positions) + " positions");
+    if (backward) ggml_graph_reset(g.graph);  // loss gradient 1
+    fill_inputs(g, s);
+    if (ggml_backend_graph_compute(backend_, g.graph) != GGML_STATUS_SUCCESS)
+      throw Error(where + ": ggml could not compute the training graph");
+    ggml_backend_tensor_get(g.loss, &result.loss, 0, sizeof(float));
+    const auto columns = static_cast<size_t>(g.logits->ne[0]);
+    std::vector<float> logits(columns * s.labels.size());
+    ggml_backend_tensor_get(g.logits, logits.data(), 0, logits.size() * sizeof(float));
+    result.labels = shape.labels;
+    for (size_t i = 0; i < s.labels.size(); ++i) {
+      const float* row = logits.data() + i * columns;
+      const auto best = std::max_element(row, row + columns) - row;
+      result.correct += best == target_column(s.labels[i], options_.candidates);
+    }
+    if (backward) accumulate(g, s);
+    if (out) {
+      out->rows = shape.labels;
+      out->columns = static_cast<int>(columns);
+      out->logits = std::move(logits);
+      out->loss = result.loss;
+      if (g.tap) {
+        out->hidden.resize(static_cast<size_t>(ggml_nelements(g.tap)));
+        ggml_backend_tensor_get(g.tap, out->hidden.data(), 0, ggml_nbytes(g.tap));
+      }
+    }
+  } catch (...) {
+    free_sequence_graph(g);
+    throw;
+  }
+  free_sequence_graph(g);
+  return result;
+}
+
+std::vector<size_t> GgmlBackboneTrainer::epoch_order(size_t count) const {
+  std::vector<size_t> order(count);
+  std::iota(order.begin(), order.end(), size_t{0});
+  uint64_t state =
+      options_.seed ^ (0xD1B54A32D192ED03ull * static_cast<uint64_t>(counters_.epoch + 1));
+  for (size_t i = count; i > 1; --i) std::swap(order[i - 1], order[splitmix64(&state) % i]);
+  return order;
+}
+
+EpochStats GgmlBackboneTrainer::train_epoch(const std::vector<TrainingSequence>& sequences,
+                                            const TrainProgressFn& progress) {
+  if (sequences.empty()) throw Error("trainer: train_epoch needs at least one sequence");
+  const auto total = static_cast<int64_t>(sequences.size());
+  if (counters_.epoch_position > 0 && counters_.epoch_size != total)
+    throw Error("trainer: the resumed epoch had " + std::to_string(counters_.epoch_size) +
+                " sequences, this call passes " + std::to_string(total) +
+                " (resume with the same training set)");
+  counters_.epoch_size = total;
+  const auto order = epoch_order(sequences.size());
+  int pending = 0;
+  for (int64_t i = counters_.epoch_position; i < total; ++i) {
+    const size_t index = order[static_cast<size_t>(i)];
+    const PassResult r =
+        run(sequences[index], "training sequence " + std::to_string(index), true, -1, nullptr);
+    counters_.epoch_loss_sum += double(r.loss) * r.labels;
+    counters_.epoch_labels += r.labels;
+    counters_.epoch_correct += r.correct;
+    counters_.epoch_position = i + 1;
+    TrainProgress p;
+    if (++pending == options_.accumulation || i + 1 == total) {
+      optimizer_.step(pending);
+      pending = 0;
+      p.step_taken = true;
+    }
+    counters_.step = optimizer_.steps();
+    if (progress) {
+      p.epoch = counters_.epoch;
+      p.done = static_cast<int>(i + 1);
+      p.total = static_cast<int>(total);
+      p.mean_loss = counters_.epoch_loss_sum / double(counters_.epoch_labels);
+      p.step = counters_.step;
+      progress(p);
+    }
+  }
+  EpochStats stats;
+  stats.epoch = counters_.epoch;
+  stats.sequences = static_cast<int>(total);
+  stats.labels = counters_.epoch_labels;
+  stats.mean_loss = counters_.epoch_loss_sum / double(counters_.epoch_labels);
+  stats.accuracy = double(counters_.epoch_correct) / double(counters_.epoch_labels);
+  stats.steps = counters_.step;
+  ++counters_.epoch;
+  counters_.epoch_position = counters_.epoch_size = 0;
+  counters_.epoch_loss_sum = 0;
+  counters_.epoch_labels = counters_.epoch_correct = 0;
+  return stats;
+}
+
+EpochStats GgmlBackboneTrainer::evaluate(const std::vector<TrainingSequence>& sequences) {
+  if (sequences.empty()) throw Error("trainer: evaluate needs at least one sequence");
+  EpochStats stats;
+  stats.epoch = -1;
+  double loss_sum = 0;
+  int64_t correct = 0;
+  for (size_t i = 0; i < sequences.size(); ++i) {
+    const PassResult r =
+        run(sequences[i], "evaluation sequence " + std::to_string(i), false, -1, nullptr);
+    loss_sum += double(r.loss) * r.labels;
+    stats.labels += r.labels;
+    correct += r.correct;
+  }
+  stats.sequences = static_cast<int>(sequences.size());
+  stats.mean_loss = loss_sum / double(stats.labels);
+  stats.accuracy = double(correct) / double(stats.labels);
+  stats.steps = optimizer_.steps();
+  return stats;
+}
+
+ForwardResult GgmlBackboneTrainer::forward(const TrainingSequence& sequence, int layer) {
+  const auto n_layer = static_cast<int>(weights_.config().n_layer);
+  if (layer != -1 && (layer < 1 || layer > n_layer))
+    throw Error("trainer: layer " + std::to_string(layer) + " is out of range: expected 1.." +
+                std::to_string(n_layer) + " (Hugging Face hidden_states index) or -1");
+  ForwardResult result;
+  run(sequence, "sequence", false, layer, &result);
+  return result;
+}
+
+std::vector<float> GgmlBackboneTrainer::gradient(const TrainingSequence& sequence,
+                                                 const std::string& tensor,
+                                                 const std::vector<int64_t>& indices) {
+  if (optimizer_.has_gradient())
+    throw Error("trainer: gradient() needs no gradient pending (mid optimizer step)");
+  const ParameterState& state = optimizer_.state_of(weights_.find(tensor));
+  for (int64_t i : indices)
+    if (i < 0 || i >= static_cast<int64_t>(state.grad.size()))
+      throw Error("trainer: index " + std::to_string(i) + " is outside tensor '" + tensor + "'");
+  run(sequence, "sequence", true, -1, nullptr);
+  std::vector<float> values;
+  for (int64_t i : indices) values.push_back(state.grad[static_cast<size_t>(i)]);
+  optimizer_.clear_gradients();
+  return values;
+}
+
+float& GgmlBackboneTrainer::weight(const std::string& tensor, int64_t index) {
+  ggml_tensor* t = weights_.find(tensor);
+  if (index < 0 || index >= ggml_nelements(t))
+    throw Error("trainer: index " + std::to_string(index) + " is outside tensor '" + tensor + "'");
+  return f32_data(t)[index];
+}
+
+void GgmlBackboneTrainer::save_checkpoint(const std::string& path) const {
+  if (optimizer_.has_gradient())
+    throw Error(path + ": a checkpoint can only be saved between optimizer steps");
+  train::save_checkpoint(path, optimizer_, counters_);
+}
+
+void GgmlBackboneTrainer::load_checkpoint(const std::string& path) {
+  const TrainingCounters loaded = train::load_checkpoint(path, optimizer_);
+  if (loaded.seed != options_.seed)
+    throw Error(path + ": checkpoint of a run with seed " + std::to_string(loaded.seed) +
+                ", this trainer has seed " + std::to_string(options_.seed) +
+                " (the epoch orders would differ)");
+  counters_ = loaded;
+}
+
+void GgmlBackboneTrainer::export_gguf(const std::string& path, const ExportOptions& options) const {
+  export_llm_gguf(init_, weights_, path, options, optimizer_.steps());
+}
+
+}  // namespace
+
+std::unique_ptr<BackboneTrainer> BackboneTrainer::create(const std::string& init_gguf,
+                                                         const TrainerOptions& options) {
+  return std::make_unique<GgmlBackboneTrainer>(init_gguf, options);
+}
+
+}  // namespace edgevln::train

@@ -1,0 +1,109 @@
+#include "train/checkpoint.h"
+
+#include <edgevln/edgevln.h>
+
+#include <cstring>
+
+#include "gguf.h"
+#include "model/gguf-file.h"
+#include "model/gguf-writer.h"
+
+namespace edgevln::train {
+
+namespace {
+
+constexpr const char* kKind = "edgevln.checkpoint.kind";
+constexpr const char* kSeed = "edgevln.checkpoint.seed";
+constexpr const char* kStep = "edgevln.checkpoint.step";
+constexpr const char* kEpoch = "edgevln.checkpoint.epoch";
+constexpr const char* kPosition = "edgevln.checkpoint.epoch_position";
+constexpr const char* kEpochSize = "edgevln.checkpoint.epoch_size";
+constexpr const char* kLossSum = "edgevln.checkpoint.epoch_loss_sum";
+constexpr const char* kLabels = "edgevln.checkpoint.epoch_labels";
+constexpr const char* kCorrect = "edgevln.checkpoint.epoch_correct";
+constexpr const char* kKindValue = "backbone-trainer-v1";
+
+int64_t find_key(const GgufFile& file, const char* key, gguf_type type, const char* type_name) {
+  const int64_t id = gguf_find_key(file.raw(), key);
+  if (id < 0) throw Error(file.path() + ": missing key '" + key + "' (a trainer checkpoint)");
+  if (gguf_get_kv_type(file.raw(), id) != type)
+    throw Error(file.path() + ": key '" + key + "' is not " + type_name);
+  return id;
+}
+
+uint64_t get_u64(const GgufFile& file, const char* key) {
+  return gguf_get_val_u64(file.raw(), find_key(file, key, GGUF_TYPE_UINT64, "a u64"));
+}
+
+int64_t get_i64(const GgufFile& file, const char* key) {
+  return gguf_get_val_i64(file.raw(), find_key(file, key, GGUF_TYPE_INT64, "an i64"));
+}
+
+}  // namespace
+
+void save_checkpoint(const std::string& path, const AdamW& optimizer, const TrainingCounters& c) {
+  GgufWriter writer(path);
+  gguf_context* meta = writer.meta();
+  writer.set_string(kKind, kKindValue);
+  gguf_set_val_u64(meta, kSeed, c.seed);
+  gguf_set_val_i64(meta, kStep, c.step);
+  gguf_set_val_i64(meta, kEpoch, c.epoch);
+  gguf_set_val_i64(meta, kPosition, c.epoch_position);
+  gguf_set_val_i64(meta, kEpochSize, c.epoch_size);
+  gguf_set_val_f64(meta, kLossSum, c.epoch_loss_sum);
+  gguf_set_val_i64(meta, kLabels, c.epoch_labels);
+  gguf_set_val_i64(meta, kCorrect, c.epoch_correct);
+  for (const auto& p : optimizer.parameters()) {
+    const std::vector<int64_t> shape(p.weight->ne, p.weight->ne + ggml_n_dims(p.weight));
+    const std::string name = p.weight->name;
+    for (const char* suffix : {"", ".adam_m", ".adam_v"})
+      writer.declare_tensor(name + suffix, GGML_TYPE_F32, shape);
+  }
+  writer.write_header();
+  for (const auto& p : optimizer.parameters()) {
+    const std::string name = p.weight->name;
+    const size_t bytes = p.m.size() * sizeof(float);
+    writer.write_tensor(name, p.weight->data, bytes);
+    writer.write_tensor(name + ".adam_m", p.m.data(), bytes);
+    writer.write_tensor(name + ".adam_v", p.v.data(), bytes);
+  }
+  writer.finish();
+}
+
+TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer) {
+  if (optimizer.has_gradient())
+    throw Error(path + ": cannot load a checkpoint with gradients pending");
+  GgufFile file(path);
+  if (file.get_string_or(kKind, "") != kKindValue)
+    throw Error(path + ": key '" + kKind + "' is not '" + kKindValue +
+                "' (expected a checkpoint written by BackboneTrainer::save_checkpoint)");
+  TrainingCounters c;
+  c.seed = get_u64(file, kSeed);
+  c.step = get_i64(file, kStep);
+  c.epoch = get_i64(file, kEpoch);
+  c.epoch_position = get_i64(file, kPosition);
+  c.epoch_size = get_i64(file, kEpochSize);
+  c.epoch_loss_sum =
+      gguf_get_val_f64(file.raw(), find_key(file, kLossSum, GGUF_TYPE_FLOAT64, "an f64"));
+  c.epoch_labels = get_i64(file, kLabels);
+  c.epoch_correct = get_i64(file, kCorrect);
+  // Check every tensor before changing anything: a bad file leaves the trainer as it was.
+  std::vector<const TensorInfo*> infos;
+  for (const auto& p : optimizer.parameters()) {
+    const std::vector<int64_t> shape(p.weight->ne, p.weight->ne + ggml_n_dims(p.weight));
+    const std::string name = p.weight->name;
+    for (const char* suffix : {"", ".adam_m", ".adam_v"})
+      infos.push_back(&file.require_tensor(name + suffix, shape, {GGML_TYPE_F32}));
+  }
+  size_t i = 0;
+  for (auto& p : optimizer.parameters()) {
+    file.read_tensor_data(*infos[i++], p.weight->data);
+    file.read_tensor_data(*infos[i++], p.m.data());
+    file.read_tensor_data(*infos[i++], p.v.data());
+    p.recompute_active();
+  }
+  optimizer.set_steps(c.step);
+  return c;
+}
+
+}  // namespace edgevln::train

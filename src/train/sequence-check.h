@@ -1,0 +1,21 @@
+// Validation of a TrainingSequence against the model it is fed to, so that a bad sequence is
+// one error naming it and the field instead of a ggml assertion.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "model/backbone-format.h"
+#include "train/training-sequence.h"
+
+namespace edgevln::train {
+
+// `where` names the sequence ("training sequence 3"); `candidates` empty = whole vocabulary.
+void check_sequence(const TrainingSequence& sequence, const LlmConfig& config,
+                    const std::vector<int32_t>& candidates, const std::string& where);
+
+// Index of `token` in `candidates`, or the token itself when the list is empty.
+int target_column(int32_t token, const std::vector<int32_t>& candidates);
+
+}  // namespace edgevln::train

@@ -1,0 +1,21 @@
+// One training example for the backbone: a whole StreamVLN window exactly as the driver feeds
+// it to the LLM (prompt text, image rows, every turn and answer), flattened to positions, with
+// the answer tokens the expert wants at some of them.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace edgevln::train {
+
+struct TrainingSequence {
+  // Per position: a token id, or -1 where the next row of `image_rows` goes in instead.
+  std::vector<int32_t> tokens;
+  std::vector<float> image_rows;  // (count of -1 in tokens) x n_embd, in position order
+  // The logit row of position label_positions[i] is trained towards labels[i] (the token the
+  // expert wants next). Positions are increasing.
+  std::vector<int> label_positions;
+  std::vector<int32_t> labels;
+};
+
+}  // namespace edgevln::train

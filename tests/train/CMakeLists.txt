@@ -1,0 +1,1 @@
+edgevln_add_test(train_tests forward_equality_test.cpp gradient_test.cpp training_test.cpp)

@@ -1,0 +1,151 @@
+// Training end to end: overfitting a few sequences and reading the result back through
+// llama.cpp, bit-identical resumption from a checkpoint, and clear errors for bad input.
+#include <edgevln/edgevln.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+
+#include "model/gguf-file.h"
+#include "train-fixtures.h"
+#include "train/backbone-trainer.h"
+#include "train/sequence-segments.h"
+
+using namespace edgevln;
+
+namespace {
+
+std::vector<train::TrainingSequence> training_set(int count, uint64_t seed) {
+  std::vector<train::TrainingSequence> set;
+  for (int i = 0; i < count; ++i)
+    set.push_back(test::synthetic_sequence(seed + static_cast<uint64_t>(i), 2, 10, 8, 64));
+  return set;
+}
+
+train::TrainerOptions answer_options() {
+  train::TrainerOptions options;
+  options.threads = 1;
+  options.candidates = test::kAnswerTokens;
+  return options;
+}
+
+bool same_bytes(const std::string& a, const std::string& b) {
+  std::ifstream fa(a, std::ios::binary), fb(b, std::ios::binary);
+  return std::equal(std::istreambuf_iterator<char>(fa), std::istreambuf_iterator<char>(),
+                    std::istreambuf_iterator<char>(fb), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+TEST(BackboneTrainer, OverfitsAndTheExportedModelAnswersTheLabels) {
+  for (bool tied : {false, true}) {
+    auto options = answer_options();
+    options.optimizer.learning_rate = 3e-3f;
+    options.optimizer.clip_norm = 1.0f;
+    auto trainer = train::BackboneTrainer::create(test::micro_backbone(tied).llm_path, options);
+    const auto set = training_set(4, 100);
+    const double initial = trainer->evaluate(set).mean_loss;
+    train::EpochStats stats;
+    for (int e = 0; e < 80 && (e == 0 || stats.mean_loss > 0.01); ++e)
+      stats = trainer->train_epoch(set);
+    const auto after = trainer->evaluate(set);
+    std::printf("tied=%d: loss %.3f -> %.4f after %lld epochs, accuracy %.2f\n", tied, initial,
+                after.mean_loss, static_cast<long long>(trainer->epoch()), after.accuracy);
+    EXPECT_LT(after.mean_loss, 0.05);
+    EXPECT_EQ(after.accuracy, 1.0);
+
+    const std::string exported = test::scratch_dir("train") + "/overfit.gguf";
+    trainer->export_gguf(exported);  // Q4_0 token_embd
+    {
+      GgufFile file(exported);
+      EXPECT_EQ(file.find_tensor("token_embd.weight")->type, GGML_TYPE_Q4_0);
+      EXPECT_EQ(file.find_tensor("output.weight") != nullptr, !tied);
+      EXPECT_EQ(file.get_string_or("edgevln.synth.recipe", "none"), "none");
+    }
+    LanguageModel::Options lm_options;
+    lm_options.context = 256;
+    auto llm = LanguageModel::load(exported, lm_options);
+    for (const auto& s : set) {
+      const int n = static_cast<int>(s.tokens.size());
+      llm->truncate(0);
+      llm->append(train::to_segments(s, 64, false), LogitRows{n, 0});
+      for (size_t i = 0; i < s.labels.size(); ++i) {
+        const float* row = llm->logit_row(s.label_positions[i]);
+        int32_t best = test::kAnswerTokens[0];
+        for (int32_t t : test::kAnswerTokens)
+          if (row[t] > row[best]) best = t;
+        EXPECT_EQ(best, s.labels[i]) << "label row " << i;
+      }
+    }
+  }
+}
+
+TEST(BackboneTrainer, ResumingFromACheckpointIsBitIdentical) {
+  auto options = answer_options();
+  options.seed = 9;
+  options.accumulation = 2;
+  options.optimizer.weight_decay = 0.01f;
+  options.optimizer.clip_norm = 0.5f;
+  const std::string init = test::micro_backbone().llm_path;
+  const std::string dir = test::scratch_dir("train");
+  const auto set = training_set(5, 200);  // odd: each epoch ends on a 1-sequence step
+
+  auto straight = train::BackboneTrainer::create(init, options);
+  std::vector<train::EpochStats> expected;
+  for (int e = 0; e < 2; ++e)
+    expected.push_back(straight->train_epoch(set, [&](const train::TrainProgress& p) {
+      if (p.epoch == 1 && p.done == 2) {
+        ASSERT_TRUE(p.step_taken);
+        straight->save_checkpoint(dir + "/mid.ckpt");
+      }
+    }));
+  straight->save_checkpoint(dir + "/straight.ckpt");
+
+  auto resumed = train::BackboneTrainer::create(init, options);
+  resumed->load_checkpoint(dir + "/mid.ckpt");
+  EXPECT_EQ(resumed->epoch(), 1);
+  const auto stats = resumed->train_epoch(set);
+  resumed->save_checkpoint(dir + "/resumed.ckpt");
+  EXPECT_EQ(stats.mean_loss, expected[1].mean_loss);
+  EXPECT_EQ(stats.accuracy, expected[1].accuracy);
+  EXPECT_EQ(resumed->step(), straight->step());
+  EXPECT_TRUE(same_bytes(dir + "/straight.ckpt", dir + "/resumed.ckpt"))
+      << "weights, moments and counters must match the uninterrupted run";
+
+  auto other_seed = options;
+  other_seed.seed = 10;
+  EXPECT_THROW(train::BackboneTrainer::create(init, other_seed)->load_checkpoint(dir + "/mid.ckpt"),
+               Error);
+}
+
+TEST(BackboneTrainer, BadInputGivesClearErrors) {
+  auto expect_error = [](auto&& action, const std::string& fragment) {
+    try {
+      action();
+      ADD_FAILURE() << "no error, expected one mentioning " << fragment;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  expect_error([] { train::BackboneTrainer::create("/nonexistent/llm.gguf", {}); },
+               "/nonexistent/llm.gguf");
+  auto trainer = train::BackboneTrainer::create(test::micro_backbone().llm_path, answer_options());
+  auto short_rows = test::synthetic_sequence(1, 1, 4, 2, 64);
+  short_rows.image_rows.resize(short_rows.image_rows.size() - 1);
+  expect_error([&] { trainer->evaluate({short_rows}); }, "image_rows");
+  auto far_label = test::synthetic_sequence(1, 1, 4, 2, 64);
+  far_label.label_positions.back() = static_cast<int>(far_label.tokens.size());
+  expect_error([&] { trainer->train_epoch({far_label}); }, "label_positions[4]");
+  auto wrong_label = test::synthetic_sequence(1, 1, 4, 2, 64);
+  wrong_label.labels[0] = 42;
+  expect_error([&] { trainer->forward(wrong_label); }, "candidate");
+  expect_error([&] { trainer->load_checkpoint(test::micro_backbone().llm_path); },
+               "edgevln.checkpoint.kind");
+  auto bad_candidates = answer_options();
+  bad_candidates.candidates.push_back(152064);
+  expect_error(
+      [&] { train::BackboneTrainer::create(test::micro_backbone().llm_path, bad_candidates); },
+      "152064");
+}
