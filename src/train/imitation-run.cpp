@@ -192,7 +192,11 @@ int run_imitation(const ImitationRunOptions& o) {
 
     const std::string dir = round_dir(o.out_dir, round);
     make_directories(dir);
-    trainer->export_gguf(dir + "/llm.gguf");
+    // Q4_0 embedding table, Q8_0 layers: the tied tiny model fits the 25 MB the repository ships.
+    ExportOptions export_options;
+    export_options.embedding_type = GGML_TYPE_Q4_0;
+    export_options.weight_type = GGML_TYPE_Q8_0;
+    trainer->export_gguf(dir + "/llm.gguf", export_options);
     if (!o.val_path.empty()) {
       auto llm = LanguageModel::load(dir + "/llm.gguf", LanguageModel::Options{}, runtime);
       auto driver = Driver::create(*vision, *llm, driver_options);

@@ -1,1 +1,2 @@
-edgevln_add_test(train_tests window_sequences_test.cpp)
+edgevln_add_test(train_tests forward_equality_test.cpp gradient_test.cpp training_test.cpp
+                 window_sequences_test.cpp)
