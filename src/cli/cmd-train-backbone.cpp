@@ -14,7 +14,11 @@ void add_train_backbone_command(CLI::App& app) {
   cmd->add_option("--val", o->val_path, "held-out episodes evaluated after each round");
   cmd->add_option("--val-count", o->val_count, "held-out episodes per evaluation")
       ->capture_default_str();
-  cmd->add_option("--episodes-per-round", o->episodes_per_round, "rollouts per round")
+  cmd->add_option("--expert-episodes", o->expert_episodes, "expert rollouts of round 0")
+      ->capture_default_str();
+  cmd->add_option("--on-policy-episodes", o->on_policy_episodes, "driver rollouts per later round")
+      ->capture_default_str();
+  cmd->add_option("--rollout-steps", o->rollout_steps, "step limit of on-policy rollouts")
       ->capture_default_str();
   cmd->add_option("--rounds", o->rounds, "rounds (the first imitates the expert)")
       ->capture_default_str();

@@ -51,16 +51,20 @@ void append_curve(const std::string& path, const nlohmann::json& line) {
   write_file_atomic(path, text + line.dump() + "\n");
 }
 
-// Round r trains on its own slice of the train episodes, in a seeded order.
+// Each round rolls out its own slice of the train episodes, in a seeded order.
 std::vector<eval::Episode> round_episodes(const std::vector<eval::Episode>& all, int round,
-                                          int count, uint64_t seed) {
+                                          const ImitationRunOptions& o) {
+  const size_t first = round == 0 ? 0
+                                  : static_cast<size_t>(o.expert_episodes) +
+                                        static_cast<size_t>(round - 1) * o.on_policy_episodes;
+  const int count = round == 0 ? o.expert_episodes : o.on_policy_episodes;
   std::vector<size_t> order(all.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-  uint64_t state = seed ^ 0xD1B54A32D192ED03ull;
+  uint64_t state = o.seed ^ 0xD1B54A32D192ED03ull;
   for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[splitmix64(&state) % i]);
   std::vector<eval::Episode> chosen;
   for (int k = 0; k < count && !all.empty(); ++k)
-    chosen.push_back(all[order[(static_cast<size_t>(round) * count + k) % all.size()]]);
+    chosen.push_back(all[order[(first + static_cast<size_t>(k)) % all.size()]]);
   return chosen;
 }
 
@@ -107,8 +111,10 @@ std::string round_dir(const std::string& out, int round) {
 }  // namespace
 
 int run_imitation(const ImitationRunOptions& o) {
-  if (o.rounds < 1 || o.epochs < 1 || o.episodes_per_round < 1)
-    throw Error("train-backbone: --rounds, --epochs and --episodes-per-round must be >= 1");
+  if (o.rounds < 1 || o.epochs < 1 || o.expert_episodes < 1 || o.on_policy_episodes < 1)
+    throw Error(
+        "train-backbone: --rounds, --epochs, --expert-episodes and --on-policy-episodes must be "
+        ">= 1");
   const auto start = Clock::now();
   make_directories(o.out_dir);
   const std::string state_path = (fs::path(o.out_dir) / "state.json").string();
@@ -137,6 +143,7 @@ int run_imitation(const ImitationRunOptions& o) {
   rollout.camera = o.camera;
   rollout.progress = false;
   rollout.agent_name = "train";
+  rollout.max_steps = o.rollout_steps;
   const auto train_set = eval::read_episodes(o.episodes_path).episodes;
 
   // Held-out expert windows: the loss curve's validation column.
@@ -150,7 +157,7 @@ int run_imitation(const ImitationRunOptions& o) {
 
   std::vector<TrainingSequence> data;
   for (int round = 0; round < o.rounds; ++round) {
-    const auto episodes = round_episodes(train_set, round, o.episodes_per_round, o.seed);
+    const auto episodes = round_episodes(train_set, round, o);
     // Rounds before the resumed one are collected again: collection is deterministic.
     std::unique_ptr<LanguageModel> student_llm;
     std::unique_ptr<Driver> student;
@@ -192,10 +199,10 @@ int run_imitation(const ImitationRunOptions& o) {
 
     const std::string dir = round_dir(o.out_dir, round);
     make_directories(dir);
-    // Q4_0 embedding table, Q8_0 layers: the tied tiny model fits the 25 MB the repository ships.
+    // The trained model at full precision (F16 table); the shipped file is quantized from it.
     ExportOptions export_options;
-    export_options.embedding_type = GGML_TYPE_Q4_0;
-    export_options.weight_type = GGML_TYPE_Q8_0;
+    export_options.embedding_type = GGML_TYPE_F16;
+    export_options.weight_type = GGML_TYPE_F32;
     trainer->export_gguf(dir + "/llm.gguf", export_options);
     if (!o.val_path.empty()) {
       auto llm = LanguageModel::load(dir + "/llm.gguf", LanguageModel::Options{}, runtime);
@@ -205,6 +212,7 @@ int run_imitation(const ImitationRunOptions& o) {
       val.limit = o.val_count;
       val.out_dir = dir + "/val";
       val.agent_name = "driver";
+      val.max_steps = eval::EvalOptions{}.max_steps;
       val.progress = o.progress;
       const auto s = eval::run_eval(val, eval::driver_agent_factory(*driver));
       append_curve(curve_path, {{"round", round},
@@ -228,7 +236,9 @@ int run_imitation(const ImitationRunOptions& o) {
       {"episodes", o.episodes_path},
       {"val", o.val_path},
       {"val_count", o.val_count},
-      {"episodes_per_round", o.episodes_per_round},
+      {"expert_episodes", o.expert_episodes},
+      {"on_policy_episodes", o.on_policy_episodes},
+      {"rollout_steps", o.rollout_steps},
       {"rounds", o.rounds},
       {"epochs", o.epochs},
       {"lr", o.learning_rate},

@@ -21,7 +21,9 @@ struct ImitationRunOptions {
   std::string episodes_path;     // train split
   std::string val_path;          // held-out split evaluated after each round; empty: none
   int val_count = 100;
-  int episodes_per_round = 500;
+  int expert_episodes = 1000;    // round 0
+  int on_policy_episodes = 300;  // each later round
+  int rollout_steps = 200;  // on-policy rollouts end here (the expert needs 66 on average)
   int rounds = 3;  // round 0 imitates the expert, the others are on-policy
   int epochs = 2;  // per round, over every round's windows so far
   float learning_rate = 1e-3f;
