@@ -108,6 +108,33 @@ std::string round_dir(const std::string& out, int round) {
   return (fs::path(out) / ("round-" + std::to_string(round))).string();
 }
 
+// The trained pair and the recipe, from the last round.
+int finish(const ImitationRunOptions& o, Clock::time_point start) {
+  const std::string last = round_dir(o.out_dir, o.rounds - 1);
+  fs::copy_file(last + "/llm.gguf", fs::path(o.out_dir) / "llm.gguf",
+                fs::copy_options::overwrite_existing);
+  fs::copy_file(o.vision, fs::path(o.out_dir) / "vision.gguf", fs::copy_options::overwrite_existing);
+  const nlohmann::json recipe{
+      {"init", o.init_llm},
+      {"vision", o.vision},
+      {"episodes", o.episodes_path},
+      {"val", o.val_path},
+      {"val_count", o.val_count},
+      {"expert_episodes", o.expert_episodes},
+      {"on_policy_episodes", o.on_policy_episodes},
+      {"rollout_steps", o.rollout_steps},
+      {"rounds", o.rounds},
+      {"epochs", o.epochs},
+      {"lr", o.learning_rate},
+      {"accumulate", o.accumulate},
+      {"seed", o.seed},
+      {"threads", o.threads},
+      {"camera", {{"width", o.camera.width}, {"height", o.camera.height}, {"hfov_deg", o.camera.hfov_deg}}},
+      {"wall_s_this_run", std::chrono::duration<double>(Clock::now() - start).count()}};
+  write_file_atomic((fs::path(o.out_dir) / "recipe.json").string(), recipe.dump(2) + "\n");
+  return 0;
+}
+
 }  // namespace
 
 int run_imitation(const ImitationRunOptions& o) {
@@ -121,6 +148,8 @@ int run_imitation(const ImitationRunOptions& o) {
   const std::string checkpoint_path = (fs::path(o.out_dir) / "checkpoint.gguf").string();
   const std::string curve_path = (fs::path(o.out_dir) / "curve.jsonl").string();
   const Progress resume = read_progress(state_path);
+
+  if (resume.round >= o.rounds) return finish(o, start);
 
   RuntimeOptions runtime;
   runtime.threads = o.threads;
@@ -143,7 +172,6 @@ int run_imitation(const ImitationRunOptions& o) {
   rollout.camera = o.camera;
   rollout.progress = false;
   rollout.agent_name = "train";
-  rollout.max_steps = o.rollout_steps;
   const auto train_set = eval::read_episodes(o.episodes_path).episodes;
 
   // Held-out expert windows: the loss curve's validation column.
@@ -166,8 +194,10 @@ int run_imitation(const ImitationRunOptions& o) {
                                         LanguageModel::Options{}, runtime);
       student = Driver::create(*vision, *student_llm, driver_options);
     }
+    eval::EvalOptions round_rollout = rollout;
+    if (round > 0) round_rollout.max_steps = o.rollout_steps;  // the expert ends by itself
     const auto collected =
-        collect(episodes, *vision, student.get(), builder, rollout,
+        collect(episodes, *vision, student.get(), builder, round_rollout,
                 "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress,
                 &data);
     if (round < resume.round) continue;
@@ -212,7 +242,6 @@ int run_imitation(const ImitationRunOptions& o) {
       val.limit = o.val_count;
       val.out_dir = dir + "/val";
       val.agent_name = "driver";
-      val.max_steps = eval::EvalOptions{}.max_steps;
       val.progress = o.progress;
       const auto s = eval::run_eval(val, eval::driver_agent_factory(*driver));
       append_curve(curve_path, {{"round", round},
@@ -226,29 +255,7 @@ int run_imitation(const ImitationRunOptions& o) {
     write_progress(state_path, {round + 1, 0});
   }
 
-  const std::string last = round_dir(o.out_dir, o.rounds - 1);
-  fs::copy_file(last + "/llm.gguf", fs::path(o.out_dir) / "llm.gguf",
-                fs::copy_options::overwrite_existing);
-  fs::copy_file(o.vision, fs::path(o.out_dir) / "vision.gguf", fs::copy_options::overwrite_existing);
-  const nlohmann::json recipe{
-      {"init", o.init_llm},
-      {"vision", o.vision},
-      {"episodes", o.episodes_path},
-      {"val", o.val_path},
-      {"val_count", o.val_count},
-      {"expert_episodes", o.expert_episodes},
-      {"on_policy_episodes", o.on_policy_episodes},
-      {"rollout_steps", o.rollout_steps},
-      {"rounds", o.rounds},
-      {"epochs", o.epochs},
-      {"lr", o.learning_rate},
-      {"accumulate", o.accumulate},
-      {"seed", o.seed},
-      {"threads", o.threads},
-      {"camera", {{"width", o.camera.width}, {"height", o.camera.height}, {"hfov_deg", o.camera.hfov_deg}}},
-      {"wall_s_this_run", std::chrono::duration<double>(Clock::now() - start).count()}};
-  write_file_atomic((fs::path(o.out_dir) / "recipe.json").string(), recipe.dump(2) + "\n");
-  return 0;
+  return finish(o, start);
 }
 
 }  // namespace edgevln::train

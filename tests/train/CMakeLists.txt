@@ -1,2 +1,2 @@
 edgevln_add_test(train_tests forward_equality_test.cpp gradient_test.cpp training_test.cpp
-                 window_sequences_test.cpp)
+                 imitation_run_test.cpp window_sequences_test.cpp)
