@@ -243,21 +243,40 @@ Plan make_plan(const ConvertOptions& o, const SafetensorsCheckpoint& ckpt) {
   return p;
 }
 
-void set_llm_keys(GgufWriter& w, const Plan& p, const std::string& name) {
-  const auto& c = p.config.llm;
-  w.set_string("general.architecture", "qwen2");
-  w.set_string("general.name", name);
-  w.set_string(keys::kSource, p.config.dir);
-  w.set_u32(edgevln::keys::kFormatVersion, 1);
-  w.set_u32("qwen2.block_count", c.layers);
-  w.set_u32("qwen2.context_length", c.context);
-  w.set_u32("qwen2.embedding_length", c.hidden);
-  w.set_u32("qwen2.feed_forward_length", c.ff);
-  w.set_u32("qwen2.attention.head_count", c.heads);
-  w.set_u32("qwen2.attention.head_count_kv", c.kv_heads);
-  w.set_f32("qwen2.rope.freq_base", c.rope_theta);
-  w.set_f32("qwen2.attention.layer_norm_rms_epsilon", c.rms_eps);
-  const auto& g = p.config.generation;
+LlmConfig llm_config(const HfCheckpointConfig& hf) {
+  const auto& h = hf.llm;
+  LlmConfig c;
+  c.n_layer = h.layers;
+  c.n_embd = h.hidden;
+  c.n_ff = h.ff;
+  c.n_head = h.heads;
+  c.n_head_kv = h.kv_heads;
+  c.n_vocab = h.vocab;
+  c.n_ctx_train = h.context;
+  c.rms_eps = h.rms_eps;
+  c.rope_theta = h.rope_theta;
+  return c;
+}
+
+// Only the layers StreamVLN runs are stored (plan_vision), so block_count = feature_layer.
+VisionConfig vision_config(const HfCheckpointConfig& hf) {
+  const auto& h = hf.vision;
+  VisionConfig c;
+  c.image_size = h.image_size;
+  c.patch_size = h.patch_size;
+  c.width = h.hidden;
+  c.n_ff = h.ff;
+  c.n_head = h.heads;
+  c.n_layer_stored = h.feature_layer;
+  c.feature_layer = h.feature_layer;
+  c.layer_norm_eps = h.layer_norm_eps;
+  c.projector_hidden = hf.projector_hidden;
+  c.projection_dim = hf.llm.hidden;
+  c.pooled_grid = c.default_pooled_grid();
+  return c;
+}
+
+void set_generation_keys(GgufWriter& w, const HfGenerationConfig& g) {
   w.set_f32(keys::kRepetitionPenalty, g.repetition_penalty);
   if (g.temperature) w.set_f32(keys::kTemperature, *g.temperature);
   if (g.top_p) w.set_f32(keys::kTopP, *g.top_p);
@@ -266,38 +285,6 @@ void set_llm_keys(GgufWriter& w, const Plan& p, const std::string& name) {
   if (!g.eos_token_ids.empty())
     gguf_set_arr_data(w.meta(), keys::kEosTokenIds, GGUF_TYPE_INT32, g.eos_token_ids.data(),
                       g.eos_token_ids.size());
-}
-
-void set_vision_keys(GgufWriter& w, const Plan& p, const std::string& name) {
-  const auto& c = p.config.vision;
-  w.set_string("general.architecture", "clip");
-  w.set_string("general.name", name + "-vision");
-  w.set_string(keys::kSource, p.config.dir);
-  w.set_u32(edgevln::keys::kFormatVersion, 1);
-  w.set_bool("clip.has_vision_encoder", true);
-  w.set_string("clip.projector_type", "mlp");
-  w.set_bool("clip.use_gelu", true);
-  w.set_u32("clip.vision.image_size", c.image_size);
-  w.set_u32("clip.vision.patch_size", c.patch_size);
-  w.set_u32("clip.vision.embedding_length", c.hidden);
-  w.set_u32("clip.vision.feed_forward_length", c.ff);
-  w.set_u32("clip.vision.block_count", c.feature_layer);
-  w.set_u32("clip.vision.attention.head_count", c.heads);
-  w.set_f32("clip.vision.attention.layer_norm_epsilon", c.layer_norm_eps);
-  w.set_u32("clip.vision.projection_dim", p.config.llm.hidden);
-  w.set_f32_array("clip.vision.image_mean", {0.5f, 0.5f, 0.5f});
-  w.set_f32_array("clip.vision.image_std", {0.5f, 0.5f, 0.5f});
-  // mtmd runs block_count - 1 layers unless told: ask for all of them.
-  const int32_t feature_layer[] = {static_cast<int32_t>(c.feature_layer)};
-  gguf_set_arr_data(w.meta(), "clip.vision.feature_layer", GGUF_TYPE_INT32, feature_layer, 1);
-  w.set_u32(edgevln::keys::kFeatureLayer, c.feature_layer);
-  w.set_string(edgevln::keys::kTowerGelu, "tanh");
-  w.set_string(edgevln::keys::kImageResize, "bicubic");
-  w.set_string(edgevln::keys::kProjectorType, "mlp2x_gelu");
-  w.set_string(edgevln::keys::kProjectorGelu, "erf");
-  w.set_string(edgevln::keys::kPoolingMode, "bilinear");
-  const uint32_t grid = c.image_size / c.patch_size;
-  w.set_u32(edgevln::keys::kPoolingGrid, (grid + 1) / 2);
 }
 
 std::vector<int64_t> ggml_shape(const std::vector<int64_t>& hf) {
@@ -310,10 +297,14 @@ uint64_t write_file(const std::string& path, const Plan& p, const std::vector<Te
   GgufWriter writer(path);
   if (llm) {
     copy_qwen2_tokenizer(writer, p.vocab_path, p.config.llm.vocab, p.extra_tokens);
-    set_llm_keys(writer, p, name);
+    write_llm_config(writer, llm_config(p.config));
+    writer.set_string("general.name", name);
+    set_generation_keys(writer, p.config.generation);
   } else {
-    set_vision_keys(writer, p, name);
+    write_vision_config(writer, vision_config(p.config));
+    writer.set_string("general.name", name + "-vision");
   }
+  writer.set_string(keys::kSource, p.config.dir);
   for (const auto& m : list) writer.declare_tensor(m.gguf_name, m.type, ggml_shape(m.hf_shape));
   writer.write_header();
   uint64_t bytes = 0;

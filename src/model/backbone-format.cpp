@@ -2,6 +2,9 @@
 
 #include <edgevln/edgevln.h>
 
+#include "gguf.h"
+#include "model/gguf-writer.h"
+
 namespace edgevln {
 
 namespace {
@@ -104,10 +107,10 @@ VisionConfig read_vision_config(const GgufFile& file) {
   c.image_std = file.get_f32_array("clip.vision.image_std");
   c.projection_dim = file.get_u32("clip.vision.projection_dim");
   c.feature_layer = file.get_u32_or(keys::kFeatureLayer, c.n_layer_stored);
-  c.tower_gelu = file.get_string_or(keys::kTowerGelu, "tanh");
-  c.projector_gelu = file.get_string_or(keys::kProjectorGelu, "erf");
-  c.pooling_mode = file.get_string_or(keys::kPoolingMode, "bilinear");
-  c.resize = file.get_string_or(keys::kImageResize, "bicubic");
+  c.tower_gelu = file.get_string_or(keys::kTowerGelu, c.tower_gelu);
+  c.projector_gelu = file.get_string_or(keys::kProjectorGelu, c.projector_gelu);
+  c.pooling_mode = file.get_string_or(keys::kPoolingMode, c.pooling_mode);
+  c.resize = file.get_string_or(keys::kImageResize, c.resize);
   const std::string projector = file.get_string_or(keys::kProjectorType, "mlp2x_gelu");
 
   require_positive(file, "clip.vision.patch_size", c.patch_size);
@@ -132,7 +135,7 @@ VisionConfig read_vision_config(const GgufFile& file) {
   require_string_value(file, keys::kImageResize, c.resize, {"bicubic"});
   require_string_value(file, keys::kProjectorType, projector, {"mlp2x_gelu"});
   const uint32_t grid = c.patch_grid();
-  c.pooled_grid = file.get_u32_or(keys::kPoolingGrid, (grid + 1) / 2);
+  c.pooled_grid = file.get_u32_or(keys::kPoolingGrid, c.default_pooled_grid());
   if (c.pooled_grid == 0 || c.pooled_grid > grid)
     throw Error(file.path() + ": key '" + keys::kPoolingGrid + "' is " +
                 std::to_string(c.pooled_grid) + ", expected 1.." + std::to_string(grid));
@@ -169,6 +172,46 @@ VisionConfig read_vision_config(const GgufFile& file) {
   file.require_tensor("mm.2.weight", {h, d});
   file.require_tensor("mm.2.bias", {d}, kFloatTypes);
   return c;
+}
+
+void write_llm_config(GgufWriter& w, const LlmConfig& c) {
+  w.set_string("general.architecture", "qwen2");
+  w.set_u32(keys::kFormatVersion, 1);
+  w.set_u32("qwen2.block_count", c.n_layer);
+  w.set_u32("qwen2.context_length", c.n_ctx_train);
+  w.set_u32("qwen2.embedding_length", c.n_embd);
+  w.set_u32("qwen2.feed_forward_length", c.n_ff);
+  w.set_u32("qwen2.attention.head_count", c.n_head);
+  w.set_u32("qwen2.attention.head_count_kv", c.n_head_kv);
+  w.set_f32("qwen2.rope.freq_base", c.rope_theta);  // llama.cpp's default is 1e4: always write it
+  w.set_f32("qwen2.attention.layer_norm_rms_epsilon", c.rms_eps);
+}
+
+void write_vision_config(GgufWriter& w, const VisionConfig& c) {
+  w.set_string("general.architecture", "clip");
+  w.set_u32(keys::kFormatVersion, 1);
+  w.set_bool("clip.has_vision_encoder", true);
+  w.set_string("clip.projector_type", "mlp");
+  w.set_bool("clip.use_gelu", true);  // mtmd's only GELU key is the tanh form
+  w.set_u32("clip.vision.image_size", c.image_size);
+  w.set_u32("clip.vision.patch_size", c.patch_size);
+  w.set_u32("clip.vision.embedding_length", c.width);
+  w.set_u32("clip.vision.feed_forward_length", c.n_ff);
+  w.set_u32("clip.vision.block_count", c.n_layer_stored);
+  w.set_u32("clip.vision.attention.head_count", c.n_head);
+  w.set_f32("clip.vision.attention.layer_norm_epsilon", c.layer_norm_eps);
+  w.set_u32("clip.vision.projection_dim", c.projection_dim);
+  w.set_f32_array("clip.vision.image_mean", c.image_mean);
+  w.set_f32_array("clip.vision.image_std", c.image_std);
+  const int32_t mtmd_feature_layer[] = {static_cast<int32_t>(c.feature_layer)};
+  gguf_set_arr_data(w.meta(), "clip.vision.feature_layer", GGUF_TYPE_INT32, mtmd_feature_layer, 1);
+  w.set_u32(keys::kFeatureLayer, c.feature_layer);
+  w.set_string(keys::kTowerGelu, c.tower_gelu);
+  w.set_string(keys::kImageResize, c.resize);
+  w.set_string(keys::kProjectorType, "mlp2x_gelu");
+  w.set_string(keys::kProjectorGelu, c.projector_gelu);
+  w.set_string(keys::kPoolingMode, c.pooling_mode);
+  w.set_u32(keys::kPoolingGrid, c.pooled_grid);
 }
 
 }  // namespace edgevln

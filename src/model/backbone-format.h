@@ -9,6 +9,8 @@
 
 namespace edgevln {
 
+class GgufWriter;
+
 namespace keys {
 // EdgeVLN's own vision keys: what llama.cpp's mmproj convention cannot express.
 inline constexpr const char* kFormatVersion = "edgevln.format_version";
@@ -27,23 +29,35 @@ struct LlmConfig {
   float rms_eps = 0, rope_theta = 0;
 };
 
+// The string and normalisation fields start at StreamVLN's values, which are also what a file
+// without the EdgeVLN key means.
 struct VisionConfig {
   uint32_t image_size = 0, patch_size = 0, width = 0, n_ff = 0, n_head = 0;
   uint32_t n_layer_stored = 0, feature_layer = 0;  // layers run = feature_layer
   float layer_norm_eps = 0;
-  std::vector<float> image_mean, image_std;
-  uint32_t projector_hidden = 0, projection_dim = 0;
+  std::vector<float> image_mean = {0.5f, 0.5f, 0.5f}, image_std = {0.5f, 0.5f, 0.5f};
+  uint32_t projector_hidden = 0, projection_dim = 0;  // projector_hidden: mm.0's shape, no key
   uint32_t pooled_grid = 0;
-  std::string tower_gelu, projector_gelu, pooling_mode, resize;
+  std::string tower_gelu = "tanh", projector_gelu = "erf", pooling_mode = "bilinear",
+              resize = "bicubic";
 
   // The patch convolution (stride = kernel = patch) drops the remainder: 384/14 -> 27.
   uint32_t patch_grid() const { return image_size / patch_size; }
+  // StreamVLN's 2x2 pooling: ceil(grid / 2), 27 -> 14.
+  uint32_t default_pooled_grid() const { return (patch_grid() + 1) / 2; }
   uint32_t tokens_per_frame() const { return pooled_grid * pooled_grid; }
 };
 
 // Reads and validates the metadata and every tensor's shape; throws edgevln::Error.
 LlmConfig read_llm_config(const GgufFile& file);
 VisionConfig read_vision_config(const GgufFile& file);
+
+// The metadata keys read_*_config reads, for every writer of a backbone (convert, synth). The
+// LLM's n_vocab is the tokenizer's length (copy_qwen2_tokenizer), not a key. The vision file
+// also gets the mtmd keys that make llama.cpp run the same tower: clip.use_gelu (tanh GELU)
+// and clip.vision.feature_layer = [feature_layer] (without it mtmd runs block_count - 1).
+void write_llm_config(GgufWriter& writer, const LlmConfig& config);
+void write_vision_config(GgufWriter& writer, const VisionConfig& config);
 
 // Tensor names, in one place for the writers and the readers.
 std::string llm_layer_tensor(uint32_t layer, const char* suffix);

@@ -97,11 +97,13 @@ void write_tensors(GgufWriter& writer, const std::vector<TensorPlan>& plan, uint
   writer.finish();
 }
 
-std::string recipe(const SynthOptions& o, const char* part) {
-  return std::string(part) + ";preset=" + o.preset + ";seed=" + std::to_string(o.seed) +
+// The trailing version changes when a part's keys do (vision v2: mtmd's use_gelu and
+// feature_layer), so that older files are rewritten rather than reused.
+std::string recipe(const SynthOptions& o, const std::string& part) {
+  return part + ";preset=" + o.preset + ";seed=" + std::to_string(o.seed) +
          ";ffn=" + ggml_type_name(o.ffn_type) + ";weights=" + ggml_type_name(o.weight_type) +
          ";layers=" + std::to_string(o.llm_layers) +
-         ";vision_layers=" + std::to_string(o.vision_layers) + ";v1";
+         ";vision_layers=" + std::to_string(o.vision_layers) + (part == "llm" ? ";v1" : ";v2");
 }
 
 bool has_recipe(const std::string& path, const std::string& wanted) {
@@ -114,22 +116,45 @@ bool has_recipe(const std::string& path, const std::string& wanted) {
   }
 }
 
+LlmConfig llm_config(const LlmShape& s) {
+  LlmConfig c;
+  c.n_layer = s.layers;
+  c.n_embd = s.embd;
+  c.n_ff = s.ff;
+  c.n_head = s.heads;
+  c.n_head_kv = s.kv_heads;
+  c.n_vocab = s.vocab;
+  c.n_ctx_train = 32768;
+  c.rms_eps = 1e-6f;
+  c.rope_theta = 1e6f;
+  return c;
+}
+
+// Stores layers_stored tower layers and runs feature_layer of them (tiny: 3 and 2, so the
+// reader's layer drop is exercised); the projector is square at projector_dim.
+VisionConfig vision_config(const VisionShape& s) {
+  VisionConfig c;
+  c.image_size = s.image;
+  c.patch_size = s.patch;
+  c.width = s.width;
+  c.n_ff = s.ff;
+  c.n_head = s.heads;
+  c.n_layer_stored = s.layers_stored;
+  c.feature_layer = s.feature_layer;
+  c.layer_norm_eps = 1e-6f;
+  c.projector_hidden = s.projector_dim;
+  c.projection_dim = s.projector_dim;
+  c.pooled_grid = c.default_pooled_grid();
+  return c;
+}
+
 void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o,
                const ProgressFn& progress) {
   GgufWriter writer(path);
   copy_qwen2_tokenizer(writer, o.vocab_path.empty() ? default_vocab_path() : o.vocab_path, s.vocab);
-  writer.set_string("general.architecture", "qwen2");
+  write_llm_config(writer, llm_config(s));
   writer.set_string("general.name", "edgevln-synth-" + o.preset);
   writer.set_string("edgevln.synth.recipe", recipe(o, "llm"));
-  writer.set_u32(keys::kFormatVersion, 1);
-  writer.set_u32("qwen2.block_count", s.layers);
-  writer.set_u32("qwen2.context_length", 32768);
-  writer.set_u32("qwen2.embedding_length", s.embd);
-  writer.set_u32("qwen2.feed_forward_length", s.ff);
-  writer.set_u32("qwen2.attention.head_count", s.heads);
-  writer.set_u32("qwen2.attention.head_count_kv", s.kv_heads);
-  writer.set_f32("qwen2.rope.freq_base", 1e6f);
-  writer.set_f32("qwen2.attention.layer_norm_rms_epsilon", 1e-6f);
 
   const int64_t e = s.embd, f = s.ff, v = s.vocab, kv = e / s.heads * s.kv_heads;
   const ggml_type w = o.weight_type;
@@ -158,38 +183,18 @@ void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o
 void write_vision(const std::string& path, const VisionShape& s, const SynthOptions& o,
                   const ProgressFn& progress) {
   GgufWriter writer(path);
-  writer.set_string("general.architecture", "clip");
+  const VisionConfig config = vision_config(s);
+  write_vision_config(writer, config);
   writer.set_string("general.name", "edgevln-synth-" + o.preset + "-vision");
   writer.set_string("edgevln.synth.recipe", recipe(o, "vision"));
-  writer.set_u32(keys::kFormatVersion, 1);
-  writer.set_bool("clip.has_vision_encoder", true);
-  writer.set_string("clip.projector_type", "mlp");
-  writer.set_u32("clip.vision.image_size", s.image);
-  writer.set_u32("clip.vision.patch_size", s.patch);
-  writer.set_u32("clip.vision.embedding_length", s.width);
-  writer.set_u32("clip.vision.feed_forward_length", s.ff);
-  writer.set_u32("clip.vision.block_count", s.layers_stored);
-  writer.set_u32("clip.vision.attention.head_count", s.heads);
-  writer.set_f32("clip.vision.attention.layer_norm_epsilon", 1e-6f);
-  writer.set_u32("clip.vision.projection_dim", s.projector_dim);
-  writer.set_f32_array("clip.vision.image_mean", {0.5f, 0.5f, 0.5f});
-  writer.set_f32_array("clip.vision.image_std", {0.5f, 0.5f, 0.5f});
-  writer.set_u32(keys::kFeatureLayer, s.feature_layer);
-  writer.set_string(keys::kTowerGelu, "tanh");
-  writer.set_string(keys::kImageResize, "bicubic");
-  writer.set_string(keys::kProjectorType, "mlp2x_gelu");
-  writer.set_string(keys::kProjectorGelu, "erf");
-  writer.set_string(keys::kPoolingMode, "bilinear");
-  const uint32_t grid = s.image / s.patch;
-  writer.set_u32(keys::kPoolingGrid, (grid + 1) / 2);
 
-  const int64_t w = s.width, f = s.ff, p = s.patch, d = s.projector_dim;
+  const int64_t w = s.width, f = s.ff, p = s.patch, d = s.projector_dim, grid = config.patch_grid();
   const ggml_type t = o.weight_type;
   auto fan_in = [](int64_t n) { return 1.0f / std::sqrt(static_cast<float>(n)); };
   std::vector<TensorPlan> plan = {
       {"v.patch_embd.weight", t, {p, p, 3, w}, Init::Uniform, fan_in(p * p * 3)},
       {"v.patch_embd.bias", GGML_TYPE_F32, {w}, Init::Uniform, 0.02f},
-      {"v.position_embd.weight", t, {w, int64_t(grid) * grid}, Init::Uniform, 0.5f},
+      {"v.position_embd.weight", t, {w, grid * grid}, Init::Uniform, 0.5f},
   };
   for (uint32_t l = 0; l < s.layers_stored; ++l) {
     auto name = [&](const char* suffix) { return vision_layer_tensor(l, suffix); };

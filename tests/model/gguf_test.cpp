@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "common/atomic-file.h"
 #include "gguf.h"
@@ -10,6 +11,7 @@
 #include "model/gguf-file.h"
 #include "model/gguf-writer.h"
 #include "model/tensor-encode.h"
+#include "model/tokenizer-copy.h"
 #include "test-support.h"
 
 using namespace edgevln;
@@ -43,11 +45,16 @@ void expect_error(const std::function<void()>& call, const std::string& fragment
 }
 
 // Copies `src` to `dst` without tensor `drop`, and with tensor `reshape` given `shape` (zeros).
+// The metadata is copied, or is only what `keys` writes when given.
 void rewrite(const std::string& src, const std::string& dst, const std::string& drop,
-             const std::string& reshape = "", const std::vector<int64_t>& shape = {}) {
+             const std::string& reshape = "", const std::vector<int64_t>& shape = {},
+             const std::function<void(GgufWriter&)>& keys = {}) {
   GgufFile in(src);
   GgufWriter out(dst);
-  gguf_set_kv(out.meta(), in.raw());
+  if (keys)
+    keys(out);
+  else
+    gguf_set_kv(out.meta(), in.raw());
   for (const auto& t : in.tensors())
     if (t.name != drop) out.declare_tensor(t.name, t.type, t.name == reshape ? shape : t.shape);
   out.write_header();
@@ -163,6 +170,67 @@ TEST(Backbone, SynthTinyValidatesAndSwappedRolesAreRejected) {
   EXPECT_EQ(vc.projection_dim, lc.n_embd);
   expect_error([&] { read_llm_config(vision); }, "expected 'qwen2'");
   expect_error([&] { read_vision_config(llm); }, "expected 'clip'");
+}
+
+// Every field away from the tiny preset's value (within what its tensors allow), written by
+// write_*_config onto the tiny tensors, must read back unchanged.
+TEST(Backbone, WrittenConfigReadsBackTheSame) {
+  const auto files = test::tiny_backbone();
+  const auto dir = test::scratch_dir("backbone-config");
+  LlmConfig lc = read_llm_config(GgufFile(files.llm_path));
+  lc.n_ctx_train = 777;
+  lc.rms_eps = 1e-5f;
+  lc.rope_theta = 5e5f;
+  rewrite(files.llm_path, dir + "/llm.gguf", "", "", {}, [&](GgufWriter& w) {
+    copy_qwen2_tokenizer(w, default_vocab_path(), lc.n_vocab);
+    write_llm_config(w, lc);
+  });
+  const LlmConfig lr = read_llm_config(GgufFile(dir + "/llm.gguf"));
+  EXPECT_EQ(lr.n_layer, lc.n_layer);
+  EXPECT_EQ(lr.n_embd, lc.n_embd);
+  EXPECT_EQ(lr.n_ff, lc.n_ff);
+  EXPECT_EQ(lr.n_head, lc.n_head);
+  EXPECT_EQ(lr.n_head_kv, lc.n_head_kv);
+  EXPECT_EQ(lr.n_vocab, lc.n_vocab);
+  EXPECT_EQ(lr.n_ctx_train, lc.n_ctx_train);
+  EXPECT_EQ(lr.rms_eps, lc.rms_eps);
+  EXPECT_EQ(lr.rope_theta, lc.rope_theta);
+
+  VisionConfig vc = read_vision_config(GgufFile(files.vision_path));
+  vc.feature_layer = 1;
+  vc.layer_norm_eps = 1e-5f;
+  vc.image_mean = {0.4f, 0.5f, 0.6f};
+  vc.image_std = {0.2f, 0.3f, 0.25f};
+  vc.pooled_grid = 3;
+  vc.tower_gelu = "erf";
+  vc.projector_gelu = "tanh";
+  rewrite(files.vision_path, dir + "/vision.gguf", "", "", {},
+          [&](GgufWriter& w) { write_vision_config(w, vc); });
+  const GgufFile vision(dir + "/vision.gguf");
+  const VisionConfig vr = read_vision_config(vision);
+  EXPECT_EQ(vr.image_size, vc.image_size);
+  EXPECT_EQ(vr.patch_size, vc.patch_size);
+  EXPECT_EQ(vr.width, vc.width);
+  EXPECT_EQ(vr.n_ff, vc.n_ff);
+  EXPECT_EQ(vr.n_head, vc.n_head);
+  EXPECT_EQ(vr.n_layer_stored, vc.n_layer_stored);
+  EXPECT_EQ(vr.feature_layer, vc.feature_layer);
+  EXPECT_EQ(vr.layer_norm_eps, vc.layer_norm_eps);
+  EXPECT_EQ(vr.image_mean, vc.image_mean);
+  EXPECT_EQ(vr.image_std, vc.image_std);
+  EXPECT_EQ(vr.projector_hidden, vc.projector_hidden);
+  EXPECT_EQ(vr.projection_dim, vc.projection_dim);
+  EXPECT_EQ(vr.pooled_grid, vc.pooled_grid);
+  EXPECT_EQ(vr.tower_gelu, vc.tower_gelu);
+  EXPECT_EQ(vr.projector_gelu, vc.projector_gelu);
+  EXPECT_EQ(vr.pooling_mode, vc.pooling_mode);
+  EXPECT_EQ(vr.resize, vc.resize);
+  // mtmd's keys: run feature_layer blocks of the block_count stored, with ggml_gelu.
+  const int64_t layers = gguf_find_key(vision.raw(), "clip.vision.feature_layer");
+  ASSERT_GE(layers, 0);
+  ASSERT_EQ(gguf_get_arr_n(vision.raw(), layers), 1u);
+  EXPECT_EQ(static_cast<const int32_t*>(gguf_get_arr_data(vision.raw(), layers))[0], 1);
+  EXPECT_TRUE(gguf_get_val_bool(vision.raw(), gguf_find_key(vision.raw(), "clip.use_gelu")));
 }
 
 TEST(Backbone, EncodeRejectsRowsThatDoNotFitTheType) {

@@ -53,16 +53,8 @@ const std::string& mini_llm() {
     std::vector<int32_t> types(256, 1);
     gguf_set_arr_str(w.meta(), "tokenizer.ggml.tokens", tokens.data(), tokens.size());
     gguf_set_arr_data(w.meta(), "tokenizer.ggml.token_type", GGUF_TYPE_INT32, types.data(), types.size());
-    w.set_string("general.architecture", "qwen2");
+    write_llm_config(w, {2, 256, 512, 4, 2, 256, 4096, 1e-6f, 1e6f});
     w.set_string("edgevln.synth.recipe", "mini");
-    w.set_u32("qwen2.block_count", 2);
-    w.set_u32("qwen2.context_length", 4096);
-    w.set_u32("qwen2.embedding_length", 256);
-    w.set_u32("qwen2.feed_forward_length", 512);
-    w.set_u32("qwen2.attention.head_count", 4);
-    w.set_u32("qwen2.attention.head_count_kv", 2);
-    w.set_f32("qwen2.rope.freq_base", 1e6f);
-    w.set_f32("qwen2.attention.layer_norm_rms_epsilon", 1e-6f);
     std::vector<std::pair<std::string, std::vector<int64_t>>> plan = {{"token_embd.weight", {256, 256}}};
     for (uint32_t l = 0; l < 2; ++l) {
       auto n = [&](const char* s) { return llm_layer_tensor(l, s); };
