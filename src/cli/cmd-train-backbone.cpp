@@ -22,7 +22,10 @@ void add_train_backbone_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--rounds", o->rounds, "rounds (the first imitates the expert)")
       ->capture_default_str();
-  cmd->add_option("--epochs", o->epochs, "epochs per round over all rounds' windows")
+  cmd->add_option("--epochs", o->epochs, "epochs of round 0")
+      ->capture_default_str();
+  cmd->add_option("--on-policy-epochs", o->on_policy_epochs,
+                  "epochs of each later round (0 = --epochs)")
       ->capture_default_str();
   cmd->add_option("--lr", o->learning_rate, "AdamW learning rate")->capture_default_str();
   cmd->add_option("--accumulate", o->accumulate, "sequences per optimizer step")

@@ -125,6 +125,7 @@ int finish(const ImitationRunOptions& o, Clock::time_point start) {
       {"rollout_steps", o.rollout_steps},
       {"rounds", o.rounds},
       {"epochs", o.epochs},
+      {"on_policy_epochs", o.on_policy_epochs > 0 ? o.on_policy_epochs : o.epochs},
       {"lr", o.learning_rate},
       {"accumulate", o.accumulate},
       {"seed", o.seed},
@@ -204,7 +205,8 @@ int run_imitation(const ImitationRunOptions& o) {
     if (round > resume.round || resume.epochs_done == 0)
       append_curve(curve_path, {{"round", round}, {"collect", collect_json(collected)}});
 
-    for (int epoch = round == resume.round ? resume.epochs_done : 0; epoch < o.epochs; ++epoch) {
+    const int epochs = round > 0 && o.on_policy_epochs > 0 ? o.on_policy_epochs : o.epochs;
+    for (int epoch = round == resume.round ? resume.epochs_done : 0; epoch < epochs; ++epoch) {
       const auto stats = trainer->train_epoch(data, [&](const TrainProgress& p) {
         if (o.progress && (p.done % 50 == 0 || p.done == p.total))
           std::fprintf(stderr, "\rround %d epoch %d: %d/%d sequences, loss %.4f", round,
