@@ -29,11 +29,13 @@ void print_latency(const telemetry::LatencySummary& s) {
   using telemetry::Phase;
   const auto ms = [](const telemetry::Stats& x) { return x.mean * 1e3; };
   const auto& a = s.all;
-  std::printf("latency per step (mean over %zu steps, ms): total %.2f | vision %.2f  prefill %.2f  decode %.2f  prune %.2f\n",
-              a.steps, ms(a.total), ms(a.phases[static_cast<size_t>(Phase::kVision)]),
-              ms(a.phases[static_cast<size_t>(Phase::kPrefill)]),
-              ms(a.phases[static_cast<size_t>(Phase::kDecode)]),
-              ms(a.phases[static_cast<size_t>(Phase::kPrune)]));
+  std::printf(
+      "latency per step (mean over %zu steps, ms): total %.2f | vision %.2f  prefill %.2f  decode "
+      "%.2f  prune %.2f\n",
+      a.steps, ms(a.total), ms(a.phases[static_cast<size_t>(Phase::kVision)]),
+      ms(a.phases[static_cast<size_t>(Phase::kPrefill)]),
+      ms(a.phases[static_cast<size_t>(Phase::kDecode)]),
+      ms(a.phases[static_cast<size_t>(Phase::kPrune)]));
   std::printf("per model call (%zu calls, ms): mean %.2f, p90 %.2f; window starts: mean %.2f\n",
               s.generation.steps, ms(s.generation.total), s.generation.total.p90 * 1e3,
               ms(s.window_boundary.total));
@@ -77,14 +79,15 @@ void add_demo_command(CLI::App& app) {
 
     o.agent_name = "driver";
     o.limit = a->full ? 0 : a->episodes;
-    o.out_dir = (fs::path(a->out) / (a->full ? "val_unseen-full" : "val_unseen-first-" +
-                                                                         std::to_string(a->episodes)))
+    o.out_dir = (fs::path(a->out) /
+                 (a->full ? "val_unseen-full" : "val_unseen-first-" + std::to_string(a->episodes)))
                     .string();
     o.write_maps = true;
     o.camera = train::reference_camera();
     telemetry::PhaseAggregator latency;
     const auto summary = eval::run_eval(
-        o, eval::driver_agent_factory(*driver, [&latency](const eval::Episode&, const StepResult& s) {
+        o,
+        eval::driver_agent_factory(*driver, [&latency](const eval::Episode&, const StepResult& s) {
           latency.add(bench::step_record(s));
         }));
     eval::print_summary_table(stdout, summary);

@@ -7,7 +7,8 @@ namespace edgevln::cli {
 void add_train_backbone_command(CLI::App& app) {
   auto o = std::make_shared<train::ImitationRunOptions>();
   auto* cmd = app.add_subcommand(
-      "train-backbone", "Train the LLM by imitation of the simulator's expert, then on-policy rounds");
+      "train-backbone",
+      "Train the LLM by imitation of the simulator's expert, then on-policy rounds");
   cmd->add_option("--init", o->init_llm, "initial LLM GGUF (edgevln synth)")->required();
   cmd->add_option("--vision", o->vision, "vision GGUF, kept frozen")->required();
   cmd->add_option("--episodes", o->episodes_path, "train split episodes .json(.gz)")->required();
@@ -22,8 +23,7 @@ void add_train_backbone_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--rounds", o->rounds, "rounds (the first imitates the expert)")
       ->capture_default_str();
-  cmd->add_option("--epochs", o->epochs, "epochs of round 0")
-      ->capture_default_str();
+  cmd->add_option("--epochs", o->epochs, "epochs of round 0")->capture_default_str();
   cmd->add_option("--on-policy-epochs", o->on_policy_epochs,
                   "epochs of each later round (0 = --epochs)")
       ->capture_default_str();

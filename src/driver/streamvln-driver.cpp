@@ -169,8 +169,8 @@ std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(int window_start,
     cells.push_back(frame->has_cells ? &frame->cells : nullptr);
   }
   auto kept = prune::prune_memory_blocks(steps, blocks, cells, grid_,
-                                         static_cast<size_t>(llm_.embedding_dim()),
-                                         options_.prune, &result.prune);
+                                         static_cast<size_t>(llm_.embedding_dim()), options_.prune,
+                                         &result.prune);
   result.timings.prune_ms += ms_since(start);
   return kept;
 }

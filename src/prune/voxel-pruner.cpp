@@ -112,7 +112,8 @@ std::vector<std::vector<float>> prune_memory_blocks(const std::vector<int>& step
   none.keys.assign(static_cast<size_t>(grid) * grid, 0);
   none.valid.assign(none.keys.size(), false);
   std::vector<MemoryFrame> frames;
-  for (size_t f = 0; f < steps.size(); ++f) frames.push_back({steps[f], cells[f] ? cells[f] : &none});
+  for (size_t f = 0; f < steps.size(); ++f)
+    frames.push_back({steps[f], cells[f] ? cells[f] : &none});
   const PruneResult pruned = prune_memory(frames, options);
   std::vector<std::vector<float>> kept;
   for (size_t f = 0; f < blocks.size(); ++f) {

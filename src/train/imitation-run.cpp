@@ -43,7 +43,8 @@ Progress read_progress(const std::string& path) {
 }
 
 void write_progress(const std::string& path, const Progress& p) {
-  write_file_atomic(path, nlohmann::json{{"round", p.round}, {"epochs_done", p.epochs_done}}.dump() + "\n");
+  write_file_atomic(
+      path, nlohmann::json{{"round", p.round}, {"epochs_done", p.epochs_done}}.dump() + "\n");
 }
 
 void append_curve(const std::string& path, const nlohmann::json& line) {
@@ -113,7 +114,8 @@ int finish(const ImitationRunOptions& o, Clock::time_point start) {
   const std::string last = round_dir(o.out_dir, o.rounds - 1);
   fs::copy_file(last + "/llm.gguf", fs::path(o.out_dir) / "llm.gguf",
                 fs::copy_options::overwrite_existing);
-  fs::copy_file(o.vision, fs::path(o.out_dir) / "vision.gguf", fs::copy_options::overwrite_existing);
+  fs::copy_file(o.vision, fs::path(o.out_dir) / "vision.gguf",
+                fs::copy_options::overwrite_existing);
   const nlohmann::json recipe{
       {"init", o.init_llm},
       {"vision", o.vision},
@@ -130,7 +132,8 @@ int finish(const ImitationRunOptions& o, Clock::time_point start) {
       {"accumulate", o.accumulate},
       {"seed", o.seed},
       {"threads", o.threads},
-      {"camera", {{"width", o.camera.width}, {"height", o.camera.height}, {"hfov_deg", o.camera.hfov_deg}}},
+      {"camera",
+       {{"width", o.camera.width}, {"height", o.camera.height}, {"hfov_deg", o.camera.hfov_deg}}},
       {"wall_s_this_run", std::chrono::duration<double>(Clock::now() - start).count()}};
   write_file_atomic((fs::path(o.out_dir) / "recipe.json").string(), recipe.dump(2) + "\n");
   return 0;
@@ -197,10 +200,9 @@ int run_imitation(const ImitationRunOptions& o) {
     }
     eval::EvalOptions round_rollout = rollout;
     if (round > 0) round_rollout.max_steps = o.rollout_steps;  // the expert ends by itself
-    const auto collected =
-        collect(episodes, *vision, student.get(), builder, round_rollout,
-                "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress,
-                &data);
+    const auto collected = collect(
+        episodes, *vision, student.get(), builder, round_rollout,
+        "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress, &data);
     if (round < resume.round) continue;
     if (round > resume.round || resume.epochs_done == 0)
       append_curve(curve_path, {{"round", round}, {"collect", collect_json(collected)}});
@@ -209,8 +211,8 @@ int run_imitation(const ImitationRunOptions& o) {
     for (int epoch = round == resume.round ? resume.epochs_done : 0; epoch < epochs; ++epoch) {
       const auto stats = trainer->train_epoch(data, [&](const TrainProgress& p) {
         if (o.progress && (p.done % 50 == 0 || p.done == p.total))
-          std::fprintf(stderr, "\rround %d epoch %d: %d/%d sequences, loss %.4f", round,
-                       epoch + 1, p.done, p.total, p.mean_loss);
+          std::fprintf(stderr, "\rround %d epoch %d: %d/%d sequences, loss %.4f", round, epoch + 1,
+                       p.done, p.total, p.mean_loss);
       });
       if (o.progress) std::fprintf(stderr, "\n");
       nlohmann::json line{{"round", round},

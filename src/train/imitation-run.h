@@ -23,10 +23,10 @@ struct ImitationRunOptions {
   int val_count = 100;
   int expert_episodes = 1000;    // round 0
   int on_policy_episodes = 300;  // each later round
-  int rollout_steps = 200;  // on-policy rollouts end here (the expert needs 66 on average)
-  int rounds = 3;  // round 0 imitates the expert, the others are on-policy
-  int epochs = 2;            // of round 0
-  int on_policy_epochs = 0;  // of each later round, over every round's windows; 0 = epochs
+  int rollout_steps = 200;       // on-policy rollouts end here (the expert needs 66 on average)
+  int rounds = 3;                // round 0 imitates the expert, the others are on-policy
+  int epochs = 2;                // of round 0
+  int on_policy_epochs = 0;      // of each later round, over every round's windows; 0 = epochs
   float learning_rate = 1e-3f;
   int accumulate = 8;  // sequences per optimizer step
   uint64_t seed = 0;

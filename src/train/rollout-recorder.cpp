@@ -39,8 +39,7 @@ Action RolloutRecorder::act(const Observation& observation) {
   }
   const bool memory_candidate = may_become_memory(step, step, options_.schedule);
   if (record.call || memory_candidate) record.embedding = vision_.encode(observation.rgb);
-  if (memory_candidate && options_.prune.enabled && observation.has_depth &&
-      observation.has_pose) {
+  if (memory_candidate && options_.prune.enabled && observation.has_depth && observation.has_pose) {
     record.cells = prune::compute_cell_voxels(observation, grid_, options_.prune);
     record.has_cells = true;
   }

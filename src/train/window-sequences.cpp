@@ -19,15 +19,15 @@ void label_next(TrainingSequence& seq, int32_t token) {
 const std::vector<float>& embedding_at(const RecordedEpisode& episode, int step) {
   const auto& e = episode.steps[static_cast<size_t>(step)].embedding;
   if (e.empty())
-    throw Error("train: episode " + std::to_string(episode.episode_id) + " has no embedding for step " +
-                std::to_string(step) + ", which the window needs");
+    throw Error("train: episode " + std::to_string(episode.episode_id) +
+                " has no embedding for step " + std::to_string(step) + ", which the window needs");
   return e;
 }
 
 }  // namespace
 
-WindowSequenceBuilder::WindowSequenceBuilder(const LanguageModel& llm,
-                                             const DriverOptions& options, int tokens_per_frame)
+WindowSequenceBuilder::WindowSequenceBuilder(const LanguageModel& llm, const DriverOptions& options,
+                                             int tokens_per_frame)
     : llm_(llm),
       options_(options),
       decoder_(llm, true, options.min_chunk_actions, options.max_chunk_actions),
@@ -87,8 +87,8 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
       }
       windows.emplace_back();
       pending_end = false;
-      add_segments(
-          window_first_turn(episode.instruction, t > 0, memory, embedding_at(episode, t), false, phrase));
+      add_segments(window_first_turn(episode.instruction, t > 0, memory, embedding_at(episode, t),
+                                     false, phrase));
       open = true;
     } else {
       add_segments(later_turn(embedding_at(episode, t), false, phrase));
@@ -101,7 +101,8 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
       if (at < steps.size()) label_next(seq, action_token(steps[at].expert));
       seq.tokens.push_back(chunk[j]);
     }
-    if (static_cast<size_t>(t) + chunk.size() <= steps.size()) label_next(seq, decoder_.end_token());
+    if (static_cast<size_t>(t) + chunk.size() <= steps.size())
+      label_next(seq, decoder_.end_token());
     pending_end = true;
   }
   return windows;

@@ -30,9 +30,7 @@ class LoggingLanguageModel final : public LanguageModel {
   int layer_count() const override { return m_->layer_count(); }
   int context_size() const override { return m_->context_size(); }
   std::vector<int32_t> tokenize(const std::string& t) const override { return m_->tokenize(t); }
-  std::string detokenize(const std::vector<int32_t>& t) const override {
-    return m_->detokenize(t);
-  }
+  std::string detokenize(const std::vector<int32_t>& t) const override { return m_->detokenize(t); }
   int position() const override { return m_->position(); }
   void truncate(int position) override {
     if (position == 0 && !current_.tokens.empty()) finished_.push_back(current_);
