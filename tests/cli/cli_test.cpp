@@ -262,3 +262,23 @@ TEST(Cli, BenchRejectsBadInputClearly) {
       std::string::npos)
       << junk.output;
 }
+
+// `make demo`: the shipped reference model in closed loop (one episode here; the demo's own
+// episodes file is written first so it is not generated in full).
+TEST(Cli, DemoRunsTheShippedModelInClosedLoop) {
+  std::filesystem::remove_all(edgevln::test::scratch_dir("cli-demo"));
+  const auto dir = edgevln::test::scratch_dir("cli-demo");
+  CliRun r = run("episodes --split val_unseen --count 1 --seed 0 --out " + dir +
+                 "/val_unseen.json.gz");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = run("demo --episodes 1 --threads 1 --out " + dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("data/reference-model/llm.gguf"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("driver            1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("latency per step"), std::string::npos) << r.output;
+  bool map = false;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/val_unseen-first-1/maps"))
+    map = map || e.path().extension() == ".png";
+  EXPECT_TRUE(map);
+  expect_clean_failure(run("demo --model-dir " + dir + "/nowhere --out " + dir), "nowhere");
+}
