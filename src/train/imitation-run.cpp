@@ -79,7 +79,7 @@ CollectResult collect(const std::vector<eval::Episode>& episodes, VisionEncoder&
                       Driver* student, const WindowSequenceBuilder& builder,
                       const eval::EvalOptions& eval_options, const std::string& label,
                       bool progress, std::vector<TrainingSequence>* out) {
-  RolloutRecorder recorder(vision, student, RecordOptions{});
+  RolloutRecorder recorder(vision, student, builder.options());
   CollectResult r;
   eval::ProgressBar bar(static_cast<int>(episodes.size()), 0, progress, label);
   for (const auto& episode : episodes) {

@@ -5,14 +5,17 @@
 namespace edgevln::train {
 
 RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
-                                 const RecordOptions& options)
+                                 const DriverOptions& options)
     : vision_(vision),
       student_(student),
-      options_(options),
+      chunk_actions_(options.max_chunk_actions),
+      schedule_{options.window_steps, options.memory_frames,
+                options.constrain_to_actions ? options.max_chunk_actions : 0},
+      prune_(options.prune),
       grid_(prune::token_grid(vision.tokens_per_frame())),
       expert_(eval::make_expert_agent()) {
-  if (options.chunk_actions < 1)
-    throw Error("train: chunk_actions " + std::to_string(options.chunk_actions) +
+  if (options.max_chunk_actions < 1)
+    throw Error("train: max_chunk_actions " + std::to_string(options.max_chunk_actions) +
                 ", expected >= 1");
 }
 
@@ -35,12 +38,12 @@ Action RolloutRecorder::act(const Observation& observation) {
     record.chunk = std::move(result.chunk);
   } else {
     record.taken = record.expert;
-    record.call = step % options_.chunk_actions == 0;
+    record.call = step % chunk_actions_ == 0;
   }
-  const bool memory_candidate = may_become_memory(step, step, options_.schedule);
+  const bool memory_candidate = may_become_memory(step, step, schedule_);
   if (record.call || memory_candidate) record.embedding = vision_.encode(observation.rgb);
-  if (memory_candidate && options_.prune.enabled && observation.has_depth && observation.has_pose) {
-    record.cells = prune::compute_cell_voxels(observation, grid_, options_.prune);
+  if (memory_candidate && prune_.enabled && observation.has_depth && observation.has_pose) {
+    record.cells = prune::compute_cell_voxels(observation, grid_, prune_);
     record.has_cells = true;
   }
   episode_.steps.push_back(std::move(record));
@@ -54,7 +57,7 @@ RecordedEpisode RolloutRecorder::finish() {
     auto& steps = episode_.steps;
     for (size_t t = 0; t < steps.size(); ++t) {
       if (!steps[t].call) continue;
-      for (size_t k = t; k < t + static_cast<size_t>(options_.chunk_actions); ++k)
+      for (size_t k = t; k < t + static_cast<size_t>(chunk_actions_); ++k)
         steps[t].chunk.push_back(k < steps.size() ? steps[k].taken : Action::Stop);
     }
   }

@@ -35,16 +35,12 @@ struct RecordedEpisode {
   std::vector<RecordedStep> steps;
 };
 
-struct RecordOptions {
-  int chunk_actions = 4;  // the expert answers in chunks of this length
-  WindowSchedule schedule{32, 8, 4};
-  PruneOptions prune;
-};
-
 class RolloutRecorder final : public eval::Agent {
  public:
-  // `student` null: the expert acts. Otherwise the driver acts and is reset per episode.
-  RolloutRecorder(VisionEncoder& vision, Driver* student, const RecordOptions& options);
+  // `student` null: the expert acts, in chunks of options.max_chunk_actions. Otherwise the
+  // driver acts and is reset per episode. `options` are the driver's: which frames it encodes
+  // (window, memory, longest chunk) and how it prunes.
+  RolloutRecorder(VisionEncoder& vision, Driver* student, const DriverOptions& options);
 
   void reset(const eval::EpisodeContext& context) override;
   Action act(const Observation& observation) override;
@@ -55,7 +51,9 @@ class RolloutRecorder final : public eval::Agent {
  private:
   VisionEncoder& vision_;
   Driver* student_;
-  RecordOptions options_;
+  int chunk_actions_;
+  WindowSchedule schedule_;
+  PruneOptions prune_;
   int grid_;
   std::unique_ptr<eval::Agent> expert_;
   RecordedEpisode episode_;

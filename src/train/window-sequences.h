@@ -25,6 +25,7 @@ class WindowSequenceBuilder {
   // The token ids the answer grammar allows: the losses are taken over these only.
   std::vector<int32_t> candidate_tokens() const;
   int32_t action_token(Action action) const;
+  const DriverOptions& options() const { return options_; }
 
  private:
   const LanguageModel& llm_;

@@ -10,6 +10,7 @@
 #include "eval/episode-generator.h"
 #include "test-support.h"
 #include "train/imitation-run.h"
+#include "train/train-fixtures.h"
 
 using namespace edgevln;
 namespace fs = std::filesystem;
@@ -22,14 +23,8 @@ struct RunFiles {
 };
 
 RunFiles run_files() {
-  SynthOptions s;
-  s.preset = "micro";
-  s.seed = 2;
-  s.weight_type = GGML_TYPE_F32;
-  s.ffn_type = GGML_TYPE_F32;
-  s.tied_output = true;
-  s.out_dir = test::scratch_dir("micro-f32-tied-pair");
-  RunFiles f{synthesize_backbone(s), test::scratch_dir("imitation-episodes") + "/train.json.gz",
+  RunFiles f{test::micro_backbone(true, true),
+             test::scratch_dir("imitation-episodes") + "/train.json.gz",
              test::scratch_dir("imitation-episodes") + "/val.json.gz"};
   for (const auto& [split, path] : {std::pair{"train", f.train}, std::pair{"val_unseen", f.val}}) {
     eval::EpisodesOptions g;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "common/splitmix64.h"
@@ -14,15 +15,17 @@ namespace edgevln::test {
 // ↑ ← → STOP <|im_end|>: what the answer grammar lets the driver emit.
 inline const std::vector<int32_t> kAnswerTokens = {76286, 71858, 51018, 50669, 151645};
 
-inline SynthResult micro_backbone(bool tied = false) {
+// With `vision` the pair (the micro tower projects to the LLM's 64), for closed-loop runs.
+inline SynthResult micro_backbone(bool tied = false, bool vision = false) {
   SynthOptions options;
   options.preset = "micro";
   options.seed = 5;
   options.weight_type = GGML_TYPE_F32;
   options.ffn_type = GGML_TYPE_F32;
-  options.write_vision = false;
+  options.write_vision = vision;
   options.tied_output = tied;
-  options.out_dir = scratch_dir(tied ? "micro-f32-tied" : "micro-f32");
+  options.out_dir =
+      scratch_dir(std::string(tied ? "micro-f32-tied" : "micro-f32") + (vision ? "-pair" : ""));
   return synthesize_backbone(options);
 }
 

@@ -122,7 +122,7 @@ TEST(WindowSequences, EqualWhatTheDriverFeedsTheModel) {
   LoggingLanguageModel llm(LanguageModel::load(files.llm_path, LanguageModel::Options{}));
   const DriverOptions options = trained_model_options();
   auto driver = Driver::create(*vision, llm, options);
-  train::RolloutRecorder recorder(*vision, driver.get(), train::RecordOptions{});
+  train::RolloutRecorder recorder(*vision, driver.get(), options);
 
   const Rollout r = long_episode();
   eval::run_episode(r.episode, {}, recorder, r.options);
@@ -154,7 +154,7 @@ TEST(WindowSequences, ExpertRolloutTeachesItsOwnChunks) {
   const auto files = test::tiny_backbone();
   auto vision = VisionEncoder::load(files.vision_path);
   auto llm = LanguageModel::load(files.llm_path, LanguageModel::Options{});
-  train::RolloutRecorder recorder(*vision, nullptr, train::RecordOptions{});
+  train::RolloutRecorder recorder(*vision, nullptr, trained_model_options());
   Rollout r = long_episode();
   r.options.max_steps = 500;
   const auto run = eval::run_episode(r.episode, {}, recorder, r.options);
