@@ -6,6 +6,7 @@ namespace edgevln::cli {
 
 void add_train_backbone_command(CLI::App& app) {
   auto o = std::make_shared<train::ImitationRunOptions>();
+  auto schedule = std::make_shared<std::string>("constant");
   auto* cmd = app.add_subcommand(
       "train-backbone",
       "Train the LLM by imitation of the simulator's expert, then on-policy rounds");
@@ -27,7 +28,20 @@ void add_train_backbone_command(CLI::App& app) {
   cmd->add_option("--on-policy-epochs", o->on_policy_epochs,
                   "epochs of each later round (0 = --epochs)")
       ->capture_default_str();
-  cmd->add_option("--lr", o->learning_rate, "AdamW learning rate")->capture_default_str();
+  cmd->add_option("--expert-takeover", o->expert_takeover,
+                  "on-policy rounds: probability that the expert takes over at each window "
+                  "boundary, for the rest of the episode")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--lr", o->learning_rate, "AdamW peak learning rate")->capture_default_str();
+  cmd->add_option("--lr-schedule", *schedule,
+                  "per round: constant, or cosine (down to a tenth of --lr at the round's end)")
+      ->check(CLI::IsMember({"constant", "cosine"}))
+      ->capture_default_str();
+  cmd->add_option("--warmup-steps", o->warmup_steps,
+                  "per round: optimizer steps of linear warm-up")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--accumulate", o->accumulate, "sequences per optimizer step")
       ->capture_default_str();
   cmd->add_option("--seed", o->seed, "seed of the episode order and the trainer")
@@ -36,7 +50,10 @@ void add_train_backbone_command(CLI::App& app) {
   cmd->add_option("--width", o->camera.width, "camera width in pixels")->capture_default_str();
   cmd->add_option("--height", o->camera.height, "camera height in pixels")->capture_default_str();
   cmd->add_option("--out", o->out_dir, "output directory (a rerun resumes it)")->required();
-  cmd->callback([o] { g_exit_status = train::run_imitation(*o); });
+  cmd->callback([o, schedule] {
+    o->cosine_decay = *schedule == "cosine";
+    g_exit_status = train::run_imitation(*o);
+  });
 }
 
 }  // namespace edgevln::cli

@@ -7,6 +7,10 @@
 
 namespace edgevln::train {
 
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}
+
 ParameterState::ParameterState(ggml_tensor* w, bool decay_)
     : weight(w), row_length(w->ne[0]), rows(ggml_nrows(w)), decay(decay_) {
   const auto n = static_cast<size_t>(ggml_nelements(w));
@@ -65,6 +69,21 @@ void AdamW::clear_gradients() {
   }
 }
 
+float LearningRateSchedule::factor(int64_t step) const {
+  const int64_t k = step - first_step;
+  float f = 1.0f;
+  if (warmup_steps > 0 && k < warmup_steps)
+    f = static_cast<float>(std::max<int64_t>(k, 1)) / static_cast<float>(warmup_steps);
+  if (shape == Shape::Cosine && steps > warmup_steps) {
+    const double progress = std::clamp(
+        static_cast<double>(k - warmup_steps) / static_cast<double>(steps - warmup_steps), 0.0,
+        1.0);
+    f *= final_fraction +
+         (1.0f - final_fraction) * static_cast<float>(0.5 * (1.0 + std::cos(kPi * progress)));
+  }
+  return f;
+}
+
 double AdamW::step(int sequences) {
   // Rows in ascending order: the arithmetic must not depend on the order sequences used them.
   double sum_squares = 0;
@@ -82,7 +101,7 @@ double AdamW::step(int sequences) {
   const auto t = static_cast<double>(steps_);
   const auto bc1 = static_cast<float>(1.0 - std::pow(double(options_.beta1), t));
   const auto bc2 = static_cast<float>(1.0 - std::pow(double(options_.beta2), t));
-  const float b1 = options_.beta1, b2 = options_.beta2, lr = options_.learning_rate;
+  const float b1 = options_.beta1, b2 = options_.beta2, lr = options_.learning_rate * schedule_.factor(steps_);
   const auto g_scale = static_cast<float>(scale);
   for (auto& p : parameters_) {
     const float wd = p.decay ? options_.weight_decay : 0.0f;

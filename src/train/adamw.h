@@ -18,6 +18,22 @@ struct AdamWOptions {
   float clip_norm = 0.0f;     // clip the global gradient L2 norm to this; 0 = off
 };
 
+// The learning rate per optimizer step, as a factor of AdamWOptions::learning_rate: a linear
+// warm-up over warmup_steps, then constant or a half-cosine down to final_fraction at the
+// phase's last step (and constant after it). A phase is one round of a training run; the
+// schedule is not in the checkpoint, the caller sets it again from the same numbers.
+struct LearningRateSchedule {
+  enum class Shape { Constant, Cosine };
+  Shape shape = Shape::Constant;
+  int64_t first_step = 0;  // optimizer steps taken before the phase began
+  int64_t steps = 0;       // the phase's length in optimizer steps
+  int64_t warmup_steps = 0;
+  float final_fraction = 0.1f;
+
+  // `step`: the 1-based number of the step being taken, counted over the whole run.
+  float factor(int64_t step) const;
+};
+
 struct ParameterState {
   ParameterState(ggml_tensor* weight, bool decay);
 
@@ -51,9 +67,11 @@ class AdamW {
   bool has_gradient() const;
   int64_t steps() const { return steps_; }
   void set_steps(int64_t steps) { steps_ = steps; }
+  void set_schedule(const LearningRateSchedule& schedule) { schedule_ = schedule; }
 
  private:
   AdamWOptions options_;
+  LearningRateSchedule schedule_;
   std::vector<ParameterState> parameters_;
   int64_t steps_ = 0;
 };

@@ -42,6 +42,9 @@ class GgmlBackboneTrainer final : public BackboneTrainer {
   std::vector<float> gradient(const TrainingSequence& sequence, const std::string& tensor,
                               const std::vector<int64_t>& indices) override;
   float& weight(const std::string& tensor, int64_t index) override;
+  void set_schedule(const LearningRateSchedule& schedule) override {
+    optimizer_.set_schedule(schedule);
+  }
   void save_checkpoint(const std::string& path) const override;
   void load_checkpoint(const std::string& path) override;
   void export_gguf(const std::string& path, const ExportOptions& options) const override;

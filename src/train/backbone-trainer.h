@@ -82,6 +82,9 @@ class BackboneTrainer {
                                       const std::vector<int64_t>& indices) = 0;
   virtual float& weight(const std::string& tensor, int64_t index) = 0;
 
+  // The learning rate of the steps to come (default: constant). Not saved in checkpoints.
+  virtual void set_schedule(const LearningRateSchedule& schedule) = 0;
+
   // Only between optimizer steps (TrainProgress::step_taken, or between epochs).
   virtual void save_checkpoint(const std::string& path) const = 0;
   virtual void load_checkpoint(const std::string& path) = 0;

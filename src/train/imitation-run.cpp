@@ -14,7 +14,6 @@
 #include "eval/evaluator.h"
 #include "eval/progress-bar.h"
 #include "train/backbone-trainer.h"
-#include "train/rollout-recorder.h"
 #include "train/window-sequences.h"
 
 namespace edgevln::train {
@@ -70,21 +69,24 @@ std::vector<eval::Episode> round_episodes(const std::vector<eval::Episode>& all,
 }
 
 struct CollectResult {
-  int episodes = 0, successes = 0;
+  int episodes = 0, successes = 0, takeovers = 0;
   size_t steps = 0, windows = 0, labels = 0;
 };
 
 // Rolls the episodes out with the expert (student null) or the driver, recording windows.
 CollectResult collect(const std::vector<eval::Episode>& episodes, VisionEncoder& vision,
-                      Driver* student, const WindowSequenceBuilder& builder,
-                      const eval::EvalOptions& eval_options, const std::string& label,
-                      bool progress, std::vector<TrainingSequence>* out) {
-  RolloutRecorder recorder(vision, student, builder.options());
+                      Driver* student, const ExpertTakeover& takeover,
+                      const WindowSequenceBuilder& builder, const eval::EvalOptions& eval_options,
+                      const std::string& label, bool progress,
+                      std::vector<TrainingSequence>* out) {
+  RolloutRecorder recorder(vision, student, builder.options(), takeover);
   CollectResult r;
   eval::ProgressBar bar(static_cast<int>(episodes.size()), 0, progress, label);
   for (const auto& episode : episodes) {
     const auto run = eval::run_episode(episode, {}, recorder, eval_options);
-    const auto windows = builder.build(recorder.finish());
+    const RecordedEpisode recorded = recorder.finish();
+    r.takeovers += recorded.takeover_step >= 0 ? 1 : 0;
+    const auto windows = builder.build(recorded);
     for (const auto& w : windows) r.labels += w.labels.size();
     r.windows += windows.size();
     r.steps += run.result.actions.size();
@@ -102,6 +104,7 @@ nlohmann::json collect_json(const CollectResult& c) {
           {"success_rate", c.episodes ? static_cast<double>(c.successes) / c.episodes : 0.0},
           {"mean_steps", c.episodes ? static_cast<double>(c.steps) / c.episodes : 0.0},
           {"windows", c.windows},
+          {"expert_takeovers", c.takeovers},
           {"labels", c.labels}};
 }
 
@@ -128,7 +131,10 @@ int finish(const ImitationRunOptions& o, Clock::time_point start) {
       {"rounds", o.rounds},
       {"epochs", o.epochs},
       {"on_policy_epochs", o.on_policy_epochs > 0 ? o.on_policy_epochs : o.epochs},
+      {"expert_takeover", o.expert_takeover},
       {"lr", o.learning_rate},
+      {"lr_schedule", o.cosine_decay ? "cosine" : "constant"},
+      {"warmup_steps", o.warmup_steps},
       {"accumulate", o.accumulate},
       {"seed", o.seed},
       {"threads", o.threads},
@@ -146,6 +152,11 @@ int run_imitation(const ImitationRunOptions& o) {
     throw Error(
         "train-backbone: --rounds, --epochs, --expert-episodes and --on-policy-episodes must be "
         ">= 1");
+  if (o.accumulate < 1 || o.warmup_steps < 0)
+    throw Error("train-backbone: --accumulate must be >= 1 and --warmup-steps >= 0");
+  if (!(o.expert_takeover >= 0.0 && o.expert_takeover <= 1.0))
+    throw Error("train-backbone: --expert-takeover " + std::to_string(o.expert_takeover) +
+                ", expected a probability in 0..1");
   const auto start = Clock::now();
   make_directories(o.out_dir);
   const std::string state_path = (fs::path(o.out_dir) / "state.json").string();
@@ -183,7 +194,7 @@ int run_imitation(const ImitationRunOptions& o) {
   if (!o.val_path.empty()) {
     auto val = eval::read_episodes(o.val_path).episodes;
     val.resize(std::min<size_t>(val.size(), 50));
-    collect(val, *vision, nullptr, builder, rollout, "held-out expert windows", o.progress,
+    collect(val, *vision, nullptr, {}, builder, rollout, "held-out expert windows", o.progress,
             &held_out);
   }
 
@@ -200,15 +211,28 @@ int run_imitation(const ImitationRunOptions& o) {
     }
     eval::EvalOptions round_rollout = rollout;
     if (round > 0) round_rollout.max_steps = o.rollout_steps;  // the expert ends by itself
+    ExpertTakeover takeover;
+    if (round > 0) takeover = {o.expert_takeover, o.seed + static_cast<uint64_t>(round)};
     const auto collected = collect(
-        episodes, *vision, student.get(), builder, round_rollout,
+        episodes, *vision, student.get(), takeover, builder, round_rollout,
         "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress, &data);
     if (round < resume.round) continue;
     if (round > resume.round || resume.epochs_done == 0)
       append_curve(curve_path, {{"round", round}, {"collect", collect_json(collected)}});
 
     const int epochs = round > 0 && o.on_policy_epochs > 0 ? o.on_policy_epochs : o.epochs;
-    for (int epoch = round == resume.round ? resume.epochs_done : 0; epoch < epochs; ++epoch) {
+    const int first_epoch = round == resume.round ? resume.epochs_done : 0;
+    const auto steps_per_epoch =
+        static_cast<int64_t>((data.size() + static_cast<size_t>(o.accumulate) - 1) /
+                             static_cast<size_t>(o.accumulate));
+    LearningRateSchedule schedule;
+    schedule.shape = o.cosine_decay ? LearningRateSchedule::Shape::Cosine
+                                    : LearningRateSchedule::Shape::Constant;
+    schedule.first_step = trainer->step() - first_epoch * steps_per_epoch;
+    schedule.steps = epochs * steps_per_epoch;
+    schedule.warmup_steps = o.warmup_steps;
+    trainer->set_schedule(schedule);
+    for (int epoch = first_epoch; epoch < epochs; ++epoch) {
       const auto stats = trainer->train_epoch(data, [&](const TrainProgress& p) {
         if (o.progress && (p.done % 50 == 0 || p.done == p.total))
           std::fprintf(stderr, "\rround %d epoch %d: %d/%d sequences, loss %.4f", round, epoch + 1,

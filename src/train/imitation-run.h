@@ -13,6 +13,7 @@
 #include <string>
 
 #include "train/reference-model.h"
+#include "train/rollout-recorder.h"
 
 namespace edgevln::train {
 
@@ -27,7 +28,12 @@ struct ImitationRunOptions {
   int rounds = 3;                // round 0 imitates the expert, the others are on-policy
   int epochs = 2;                // of round 0
   int on_policy_epochs = 0;      // of each later round, over every round's windows; 0 = epochs
-  float learning_rate = 1e-3f;
+  // On-policy rounds: the probability that the expert takes over at each window boundary, for
+  // the rest of the episode (DAgger's policy mixture; see ExpertTakeover).
+  double expert_takeover = 0.0;
+  float learning_rate = 1e-3f;  // the peak, per round
+  bool cosine_decay = false;    // per round: down to a tenth of the peak at its last step
+  int warmup_steps = 0;         // per round: linear warm-up
   int accumulate = 8;  // sequences per optimizer step
   uint64_t seed = 0;
   int threads = 2;

@@ -1,14 +1,18 @@
 #include "train/rollout-recorder.h"
 
+#include <algorithm>
+
+#include "common/splitmix64.h"
 #include "eval/baseline-agents.h"
 
 namespace edgevln::train {
 
 RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
-                                 const DriverOptions& options)
+                                 const DriverOptions& options, const ExpertTakeover& takeover)
     : vision_(vision),
       student_(student),
       chunk_actions_(options.max_chunk_actions),
+      takeover_(takeover),
       schedule_{options.window_steps, options.memory_frames,
                 options.constrain_to_actions ? options.max_chunk_actions : 0},
       prune_(options.prune),
@@ -17,6 +21,9 @@ RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
   if (options.max_chunk_actions < 1)
     throw Error("train: max_chunk_actions " + std::to_string(options.max_chunk_actions) +
                 ", expected >= 1");
+  if (!(takeover.probability >= 0.0 && takeover.probability <= 1.0))
+    throw Error("train: expert takeover probability " + std::to_string(takeover.probability) +
+                ", expected 0..1");
 }
 
 void RolloutRecorder::reset(const eval::EpisodeContext& context) {
@@ -25,20 +32,33 @@ void RolloutRecorder::reset(const eval::EpisodeContext& context) {
   episode_ = {};
   episode_.episode_id = context.episode.episode_id;
   episode_.instruction = context.episode.instruction_text;
+  draws_ = takeover_.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(episode_.episode_id));
+}
+
+bool RolloutRecorder::expert_acts(int step) {
+  if (!student_ || episode_.takeover_step >= 0) return true;
+  if (step == 0 || step % schedule_.window_steps != 0 || takeover_.probability <= 0.0)
+    return false;
+  const double u = static_cast<double>(splitmix64(&draws_) >> 11) * 0x1.0p-53;
+  if (u >= takeover_.probability) return false;
+  episode_.takeover_step = step;
+  return true;
 }
 
 Action RolloutRecorder::act(const Observation& observation) {
   const int step = static_cast<int>(episode_.steps.size());
   RecordedStep record;
   record.expert = expert_->act(observation);
-  if (student_) {
+  if (expert_acts(step)) {
+    const int since = step - std::max(episode_.takeover_step, 0);
+    record.by_expert = true;
+    record.taken = record.expert;
+    record.call = since % chunk_actions_ == 0;
+  } else {
     StepResult result = student_->step(observation);
     record.taken = result.action;
     record.call = result.generated;
     record.chunk = std::move(result.chunk);
-  } else {
-    record.taken = record.expert;
-    record.call = step % chunk_actions_ == 0;
   }
   const bool memory_candidate = may_become_memory(step, step, schedule_);
   if (record.call || memory_candidate) record.embedding = vision_.encode(observation.rgb);
@@ -51,15 +71,14 @@ Action RolloutRecorder::act(const Observation& observation) {
 }
 
 RecordedEpisode RolloutRecorder::finish() {
-  if (!student_) {
-    // The expert's chunk is what it then did, padded with STOP when it stopped inside it (a
-    // trained model always answers full chunks; STOP repeats where the state no longer moves).
-    auto& steps = episode_.steps;
-    for (size_t t = 0; t < steps.size(); ++t) {
-      if (!steps[t].call) continue;
-      for (size_t k = t; k < t + static_cast<size_t>(chunk_actions_); ++k)
-        steps[t].chunk.push_back(k < steps.size() ? steps[k].taken : Action::Stop);
-    }
+  // The expert's chunk is what it then did, padded with STOP when it stopped inside it (a
+  // trained model always answers full chunks; STOP repeats where the state no longer moves).
+  // Once the expert acts it acts to the end, so the steps after one of its calls are its own.
+  auto& steps = episode_.steps;
+  for (size_t t = 0; t < steps.size(); ++t) {
+    if (!steps[t].call || !steps[t].by_expert) continue;
+    for (size_t k = t; k < t + static_cast<size_t>(chunk_actions_); ++k)
+      steps[t].chunk.push_back(k < steps.size() ? steps[k].taken : Action::Stop);
   }
   return std::move(episode_);
 }

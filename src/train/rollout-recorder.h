@@ -23,6 +23,7 @@ struct RecordedStep {
   Action expert = Action::Stop;
   // At a model call: the chunk answered there, as it stands in the LLM context.
   bool call = false;
+  bool by_expert = false;  // the expert acted (imitation, or after it took over)
   std::vector<Action> chunk;
   std::vector<float> embedding;  // tokens x dim, for call frames and possible memory frames
   bool has_cells = false;
@@ -33,6 +34,17 @@ struct RecordedEpisode {
   int64_t episode_id = 0;
   std::string instruction;
   std::vector<RecordedStep> steps;
+  int takeover_step = -1;  // where the expert took over from the driver; -1: it did not
+};
+
+// DAgger's mixture of policies, at window granularity: at each window boundary after the first
+// window the expert takes over from the driver, for the rest of the episode, with this
+// probability. A window's context is rebuilt from the memory frames alone, so the expert's
+// windows are consistent contexts, and they reach the goal (STOP labels) from the states the
+// driver led to. Draws are seeded by (seed, episode id).
+struct ExpertTakeover {
+  double probability = 0.0;
+  uint64_t seed = 0;
 };
 
 class RolloutRecorder final : public eval::Agent {
@@ -40,7 +52,8 @@ class RolloutRecorder final : public eval::Agent {
   // `student` null: the expert acts, in chunks of options.max_chunk_actions. Otherwise the
   // driver acts and is reset per episode. `options` are the driver's: which frames it encodes
   // (window, memory, longest chunk) and how it prunes.
-  RolloutRecorder(VisionEncoder& vision, Driver* student, const DriverOptions& options);
+  RolloutRecorder(VisionEncoder& vision, Driver* student, const DriverOptions& options,
+                  const ExpertTakeover& takeover = {});
 
   void reset(const eval::EpisodeContext& context) override;
   Action act(const Observation& observation) override;
@@ -49,9 +62,13 @@ class RolloutRecorder final : public eval::Agent {
   RecordedEpisode finish();
 
  private:
+  bool expert_acts(int step);  // draws the takeover at window boundaries
+
   VisionEncoder& vision_;
   Driver* student_;
   int chunk_actions_;
+  ExpertTakeover takeover_;
+  uint64_t draws_ = 0;  // this episode's takeover random state
   WindowSchedule schedule_;
   PruneOptions prune_;
   int grid_;

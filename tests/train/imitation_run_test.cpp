@@ -50,6 +50,9 @@ train::ImitationRunOptions small_run(const RunFiles& f, const std::string& out) 
   o.rollout_steps = 40;
   o.rounds = 2;
   o.epochs = 1;
+  o.expert_takeover = 0.5;
+  o.cosine_decay = true;
+  o.warmup_steps = 1;
   o.threads = 1;
   o.progress = false;
   o.out_dir = out;
@@ -83,6 +86,7 @@ TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
   ASSERT_EQ(after_second.size(), 6u);
   for (size_t i = 0; i < after_first.size(); ++i) EXPECT_EQ(after_second[i], after_first[i]);
   EXPECT_NE(after_second[3].find("\"round\":1"), std::string::npos);
+  EXPECT_NE(after_second[3].find("\"expert_takeovers\""), std::string::npos) << after_second[3];
   for (const char* name : {"llm.gguf", "vision.gguf", "recipe.json", "checkpoint.gguf",
                            "round-0/llm.gguf", "round-1/llm.gguf", "round-1/val/results.jsonl"})
     EXPECT_TRUE(fs::exists(out + "/" + name)) << name;
@@ -107,5 +111,11 @@ TEST(ImitationRun, BadInputNamesTheProblem) {
   }
   o = small_run(f, test::scratch_dir("imitation-bad"));
   o.rounds = 0;
+  EXPECT_THROW(train::run_imitation(o), Error);
+  o = small_run(f, test::scratch_dir("imitation-bad"));
+  o.expert_takeover = 1.5;
+  EXPECT_THROW(train::run_imitation(o), Error);
+  o.expert_takeover = 0;
+  o.warmup_steps = -1;
   EXPECT_THROW(train::run_imitation(o), Error);
 }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
@@ -91,8 +92,13 @@ TEST(BackboneTrainer, ResumingFromACheckpointIsBitIdentical) {
   const std::string init = test::micro_backbone().llm_path;
   const std::string dir = test::scratch_dir("train");
   const auto set = training_set(5, 200);  // odd: each epoch ends on a 1-sequence step
+  train::LearningRateSchedule schedule;  // 3 steps per epoch: warm-up, then decay over both
+  schedule.shape = train::LearningRateSchedule::Shape::Cosine;
+  schedule.steps = 6;
+  schedule.warmup_steps = 2;
 
   auto straight = train::BackboneTrainer::create(init, options);
+  straight->set_schedule(schedule);
   std::vector<train::EpochStats> expected;
   for (int e = 0; e < 2; ++e)
     expected.push_back(straight->train_epoch(set, [&](const train::TrainProgress& p) {
@@ -104,6 +110,7 @@ TEST(BackboneTrainer, ResumingFromACheckpointIsBitIdentical) {
   straight->save_checkpoint(dir + "/straight.ckpt");
 
   auto resumed = train::BackboneTrainer::create(init, options);
+  resumed->set_schedule(schedule);
   resumed->load_checkpoint(dir + "/mid.ckpt");
   EXPECT_EQ(resumed->epoch(), 1);
   const auto stats = resumed->train_epoch(set);
@@ -118,6 +125,27 @@ TEST(BackboneTrainer, ResumingFromACheckpointIsBitIdentical) {
   other_seed.seed = 10;
   EXPECT_THROW(train::BackboneTrainer::create(init, other_seed)->load_checkpoint(dir + "/mid.ckpt"),
                Error);
+}
+
+TEST(LearningRateSchedule, WarmsUpLinearlyThenFollowsAHalfCosine) {
+  train::LearningRateSchedule s;
+  EXPECT_EQ(s.factor(1), 1.0f);  // constant by default
+  EXPECT_EQ(s.factor(1000), 1.0f);
+  s.first_step = 100;  // a later round: 100 steps before it
+  s.warmup_steps = 4;
+  EXPECT_FLOAT_EQ(s.factor(101), 0.25f);
+  EXPECT_FLOAT_EQ(s.factor(103), 0.75f);
+  EXPECT_FLOAT_EQ(s.factor(104), 1.0f);
+  EXPECT_FLOAT_EQ(s.factor(500), 1.0f);
+  s.shape = train::LearningRateSchedule::Shape::Cosine;
+  s.steps = 24;
+  s.final_fraction = 0.1f;
+  EXPECT_FLOAT_EQ(s.factor(102), 0.5f);   // warm-up only
+  EXPECT_FLOAT_EQ(s.factor(104), 1.0f);   // the peak: decay starts after the warm-up
+  EXPECT_FLOAT_EQ(s.factor(114), 0.55f);  // half-way through the decay: (1 + 0.1) / 2
+  EXPECT_FLOAT_EQ(s.factor(109), 0.1f + 0.9f * 0.5f * (1.0f + std::cos(3.14159265f / 4)));
+  EXPECT_FLOAT_EQ(s.factor(124), 0.1f);  // the phase's last step
+  EXPECT_FLOAT_EQ(s.factor(200), 0.1f);
 }
 
 TEST(BackboneTrainer, BadInputGivesClearErrors) {

@@ -177,3 +177,51 @@ TEST(WindowSequences, ExpertRolloutTeachesItsOwnChunks) {
   EXPECT_EQ(labels, recorded.steps.size() + recorded.steps.size() / 4);
   EXPECT_EQ(seqs.back().labels.back(), builder.action_token(Action::Stop));
 }
+
+TEST(WindowSequences, TheExpertTakesOverAtAWindowBoundaryAndReachesTheGoal) {
+  const auto files = test::tiny_backbone();
+  auto vision = VisionEncoder::load(files.vision_path);
+  auto llm = LanguageModel::load(files.llm_path, LanguageModel::Options{});
+  const DriverOptions options = trained_model_options();
+  auto driver = Driver::create(*vision, *llm, options);
+  Rollout r = long_episode();
+  r.options.max_steps = 500;
+
+  train::RolloutRecorder never(*vision, driver.get(), options, {0.0, 1});
+  eval::run_episode(r.episode, {}, never, r.options);
+  const auto alone = never.finish();
+  EXPECT_EQ(alone.takeover_step, -1);
+  ASSERT_GT(alone.steps.size(), 32u) << "the random model stopped inside the first window";
+  for (const auto& s : alone.steps) EXPECT_FALSE(s.by_expert);
+
+  train::RolloutRecorder always(*vision, driver.get(), options, {1.0, 1});
+  const auto run = eval::run_episode(r.episode, {}, always, r.options);
+  const auto mixed = always.finish();
+  ASSERT_EQ(mixed.takeover_step, 32);  // the first boundary after the first window
+  EXPECT_TRUE(run.result.success) << "the expert finishes from where the driver left it";
+  for (size_t t = 0; t < mixed.steps.size(); ++t) {
+    const auto& s = mixed.steps[t];
+    EXPECT_EQ(s.by_expert, t >= 32) << "step " << t;
+    if (t < 32) {
+      EXPECT_EQ(s.taken, alone.steps[t].taken) << "the driver acts alone until the takeover";
+    } else {
+      EXPECT_EQ(s.taken, s.expert) << "step " << t;
+      EXPECT_EQ(s.call, (t - 32) % 4 == 0) << "step " << t;
+    }
+  }
+
+  // The expert's windows teach its own chunks and end on STOP.
+  const train::WindowSequenceBuilder builder(*llm, options, vision->tokens_per_frame());
+  const auto seqs = builder.build(mixed);
+  ASSERT_EQ(seqs.size(), (mixed.steps.size() + 31) / 32);
+  for (size_t w = 1; w < seqs.size(); ++w)
+    for (size_t i = 0; i < seqs[w].labels.size(); ++i) {
+      const size_t next = static_cast<size_t>(seqs[w].label_positions[i]) + 1;
+      if (next < seqs[w].tokens.size()) {
+        EXPECT_EQ(seqs[w].tokens[next], seqs[w].labels[i]);
+      }
+    }
+  EXPECT_EQ(seqs.back().labels.back(), builder.action_token(Action::Stop));
+
+  EXPECT_THROW(train::RolloutRecorder(*vision, driver.get(), options, {1.5, 1}), Error);
+}
