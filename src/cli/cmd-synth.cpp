@@ -28,6 +28,10 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--vision-layers", opts->vision_layers, "override the preset's tower depth");
   cmd->add_option("--vocab", opts->vocab_path, "Qwen2 tokenizer GGUF (default: the bundle's)");
   cmd->add_flag("--tied-output", opts->tied_output, "no output.weight: the LM head is token_embd");
+  cmd->add_option("--llm-init-std", opts->llm_init_std,
+                  "standard deviation of the LLM's random matrices")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   auto parts = std::make_shared<std::string>("llm,vision");
   cmd->add_option("--parts", *parts, "which files to write: llm, vision or llm,vision")
       ->capture_default_str();

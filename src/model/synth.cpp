@@ -106,6 +106,8 @@ std::string recipe(const SynthOptions& o, const std::string& part) {
          ";ffn=" + ggml_type_name(o.ffn_type) + ";weights=" + ggml_type_name(o.weight_type) +
          ";layers=" + std::to_string(o.llm_layers) +
          ";vision_layers=" + std::to_string(o.vision_layers) + (o.tied_output ? ";tied" : "") +
+         (part == "llm" && o.llm_init_std != 0.02f ? ";std=" + std::to_string(o.llm_init_std)
+                                                    : "") +
          (part == "llm" ? ";v1" : ";v2");
 }
 
@@ -161,7 +163,7 @@ void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o
 
   const int64_t e = s.embd, f = s.ff, v = s.vocab, kv = e / s.heads * s.kv_heads;
   const ggml_type w = o.weight_type;
-  const float std_w = 0.02f;
+  const float std_w = o.llm_init_std;
   std::vector<TensorPlan> plan = {{"token_embd.weight", w, {e, v}, Init::Uniform, std_w}};
   for (uint32_t l = 0; l < s.layers; ++l) {
     auto name = [&](const char* suffix) { return llm_layer_tensor(l, suffix); };

@@ -23,6 +23,10 @@ struct SynthOptions {
   uint32_t vision_layers = 0;  // likewise for the vision tower (stored = used)
   // No output.weight: the LLM's output projection is its token embedding (as llama.cpp reads it).
   bool tied_output = false;
+  // Standard deviation of the LLM's random matrices (uniform). 0.02 is GPT-2's choice for
+  // inference tests; a model to be trained from scratch at small width learns faster from
+  // about 1/sqrt(width), where attention is not uniform at the start.
+  float llm_init_std = 0.02f;
 };
 
 struct SynthResult {

@@ -1,6 +1,7 @@
 #include <edgevln/edgevln.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -238,4 +239,27 @@ TEST(Backbone, EncodeRejectsRowsThatDoNotFitTheType) {
   expect_error([&] { encode_rows(GGML_TYPE_Q4_K, rows.data(), 1, 100); }, "multiple of 256");
   expect_error([&] { parse_ggml_type("q9_9", "--ffn-type"); }, "--ffn-type: unknown");
   EXPECT_EQ(parse_ggml_type("IQ4_NL", "t"), GGML_TYPE_IQ4_NL);
+}
+
+TEST(Backbone, SynthLlmInitStdIsTheRequestedOne) {
+  auto spread = [](float init_std) {
+    SynthOptions o;
+    o.preset = "micro";
+    o.seed = 5;
+    o.weight_type = o.ffn_type = GGML_TYPE_F32;
+    o.write_vision = false;
+    o.llm_init_std = init_std;
+    o.out_dir = test::scratch_dir("synth-std-" + std::to_string(init_std));
+    GgufFile file(synthesize_backbone(o).llm_path);
+    const TensorInfo* t = file.find_tensor("blk.0.ffn_up.weight");
+    std::vector<float> w(t->bytes / sizeof(float));
+    file.read_tensor_data(*t, w.data());
+    double sum = 0, squares = 0;
+    for (float x : w) sum += x, squares += double(x) * x;
+    const auto n = static_cast<double>(w.size());
+    const double mean = sum / n;
+    return std::sqrt(squares / n - mean * mean);
+  };
+  EXPECT_NEAR(spread(0.02f), 0.02, 0.0005);
+  EXPECT_NEAR(spread(0.125f), 0.125, 0.003);
 }
