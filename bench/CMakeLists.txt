@@ -1,4 +1,4 @@
-foreach(bench vision-throughput tap-cost driver-strategies batch-invariance)
+foreach(bench vision-throughput tap-cost driver-strategies batch-invariance image-ablation)
   add_executable(bench-${bench} ${bench}.cpp)
   target_include_directories(bench-${bench} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(bench-${bench} PRIVATE edgevln)

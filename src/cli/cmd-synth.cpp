@@ -32,6 +32,10 @@ void add_synth_command(CLI::App& app) {
                   "standard deviation of the LLM's random matrices")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  cmd->add_option("--vision-position-std", opts->vision_position_std,
+                  "standard deviation of the vision tower's position embedding")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   auto parts = std::make_shared<std::string>("llm,vision");
   cmd->add_option("--parts", *parts, "which files to write: llm, vision or llm,vision")
       ->capture_default_str();

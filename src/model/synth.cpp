@@ -108,6 +108,9 @@ std::string recipe(const SynthOptions& o, const std::string& part) {
          ";vision_layers=" + std::to_string(o.vision_layers) + (o.tied_output ? ";tied" : "") +
          (part == "llm" && o.llm_init_std != 0.02f ? ";std=" + std::to_string(o.llm_init_std)
                                                     : "") +
+         (part != "llm" && o.vision_position_std != 0.5f
+              ? ";position_std=" + std::to_string(o.vision_position_std)
+              : "") +
          (part == "llm" ? ";v1" : ";v2");
 }
 
@@ -199,7 +202,7 @@ void write_vision(const std::string& path, const VisionShape& s, const SynthOpti
   std::vector<TensorPlan> plan = {
       {"v.patch_embd.weight", t, {p, p, 3, w}, Init::Uniform, fan_in(p * p * 3)},
       {"v.patch_embd.bias", GGML_TYPE_F32, {w}, Init::Uniform, 0.02f},
-      {"v.position_embd.weight", t, {w, grid * grid}, Init::Uniform, 0.5f},
+      {"v.position_embd.weight", t, {w, grid * grid}, Init::Uniform, o.vision_position_std},
   };
   for (uint32_t l = 0; l < s.layers_stored; ++l) {
     auto name = [&](const char* suffix) { return vision_layer_tensor(l, suffix); };

@@ -27,6 +27,9 @@ struct SynthOptions {
   // inference tests; a model to be trained from scratch at small width learns faster from
   // about 1/sqrt(width), where attention is not uniform at the start.
   float llm_init_std = 0.02f;
+  // Standard deviation of the vision tower's position embedding (uniform); at 0.5 it is as
+  // large as the patch content, and every frame's tokens share it.
+  float vision_position_std = 0.5f;
 };
 
 struct SynthResult {

@@ -241,17 +241,22 @@ TEST(Backbone, EncodeRejectsRowsThatDoNotFitTheType) {
   EXPECT_EQ(parse_ggml_type("IQ4_NL", "t"), GGML_TYPE_IQ4_NL);
 }
 
-TEST(Backbone, SynthLlmInitStdIsTheRequestedOne) {
-  auto spread = [](float init_std) {
+TEST(Backbone, SynthInitSpreadsAreTheRequestedOnes) {
+  auto spread = [](float llm_std, float position_std, bool vision) {
     SynthOptions o;
     o.preset = "micro";
     o.seed = 5;
     o.weight_type = o.ffn_type = GGML_TYPE_F32;
-    o.write_vision = false;
-    o.llm_init_std = init_std;
-    o.out_dir = test::scratch_dir("synth-std-" + std::to_string(init_std));
-    GgufFile file(synthesize_backbone(o).llm_path);
-    const TensorInfo* t = file.find_tensor("blk.0.ffn_up.weight");
+    o.write_llm = !vision;
+    o.write_vision = vision;
+    o.llm_init_std = llm_std;
+    o.vision_position_std = position_std;
+    o.out_dir = test::scratch_dir("synth-std-" + std::to_string(llm_std) + "-" +
+                                  std::to_string(position_std));
+    const SynthResult files = synthesize_backbone(o);
+    GgufFile file(vision ? files.vision_path : files.llm_path);
+    const TensorInfo* t =
+        file.find_tensor(vision ? "v.position_embd.weight" : "blk.0.ffn_up.weight");
     std::vector<float> w(t->bytes / sizeof(float));
     file.read_tensor_data(*t, w.data());
     double sum = 0, squares = 0;
@@ -260,6 +265,8 @@ TEST(Backbone, SynthLlmInitStdIsTheRequestedOne) {
     const double mean = sum / n;
     return std::sqrt(squares / n - mean * mean);
   };
-  EXPECT_NEAR(spread(0.02f), 0.02, 0.0005);
-  EXPECT_NEAR(spread(0.125f), 0.125, 0.003);
+  EXPECT_NEAR(spread(0.02f, 0.5f, false), 0.02, 0.0005);
+  EXPECT_NEAR(spread(0.125f, 0.5f, false), 0.125, 0.003);
+  EXPECT_NEAR(spread(0.02f, 0.5f, true), 0.5, 0.05);
+  EXPECT_NEAR(spread(0.02f, 0.05f, true), 0.05, 0.005);
 }
