@@ -68,8 +68,8 @@ int main(int argc, char** argv) {
     options.threads = threads;
     options.candidates = builder.candidate_tokens();
     auto trainer = train::BackboneTrainer::create(llm_path, options);
-    std::printf("%s: %zu expert windows of %zu episodes of %s\n", llm_path.c_str(),
-                windows.size(), episodes.size(), episodes_path.c_str());
+    std::printf("%s: %zu expert windows of %zu episodes of %s\n", llm_path.c_str(), windows.size(),
+                episodes.size(), episodes_path.c_str());
     report("as recorded", trainer->evaluate(windows));
 
     auto zeroed = windows;

@@ -38,8 +38,7 @@ void add_train_backbone_command(CLI::App& app) {
                   "per round: constant, or cosine (down to a tenth of --lr at the round's end)")
       ->check(CLI::IsMember({"constant", "cosine"}))
       ->capture_default_str();
-  cmd->add_option("--warmup-steps", o->warmup_steps,
-                  "per round: optimizer steps of linear warm-up")
+  cmd->add_option("--warmup-steps", o->warmup_steps, "per round: optimizer steps of linear warm-up")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_option("--accumulate", o->accumulate, "sequences per optimizer step")

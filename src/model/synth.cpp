@@ -107,7 +107,7 @@ std::string recipe(const SynthOptions& o, const std::string& part) {
          ";layers=" + std::to_string(o.llm_layers) +
          ";vision_layers=" + std::to_string(o.vision_layers) + (o.tied_output ? ";tied" : "") +
          (part == "llm" && o.llm_init_std != 0.02f ? ";std=" + std::to_string(o.llm_init_std)
-                                                    : "") +
+                                                   : "") +
          (part != "llm" && o.vision_position_std != 0.5f
               ? ";position_std=" + std::to_string(o.vision_position_std)
               : "") +

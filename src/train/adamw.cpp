@@ -101,7 +101,8 @@ double AdamW::step(int sequences) {
   const auto t = static_cast<double>(steps_);
   const auto bc1 = static_cast<float>(1.0 - std::pow(double(options_.beta1), t));
   const auto bc2 = static_cast<float>(1.0 - std::pow(double(options_.beta2), t));
-  const float b1 = options_.beta1, b2 = options_.beta2, lr = options_.learning_rate * schedule_.factor(steps_);
+  const float b1 = options_.beta1, b2 = options_.beta2,
+              lr = options_.learning_rate * schedule_.factor(steps_);
   const auto g_scale = static_cast<float>(scale);
   for (auto& p : parameters_) {
     const float wd = p.decay ? options_.weight_decay : 0.0f;

@@ -77,8 +77,7 @@ struct CollectResult {
 CollectResult collect(const std::vector<eval::Episode>& episodes, VisionEncoder& vision,
                       Driver* student, const ExpertTakeover& takeover,
                       const WindowSequenceBuilder& builder, const eval::EvalOptions& eval_options,
-                      const std::string& label, bool progress,
-                      std::vector<TrainingSequence>* out) {
+                      const std::string& label, bool progress, std::vector<TrainingSequence>* out) {
   RolloutRecorder recorder(vision, student, builder.options(), takeover);
   CollectResult r;
   eval::ProgressBar bar(static_cast<int>(episodes.size()), 0, progress, label);
@@ -222,9 +221,8 @@ int run_imitation(const ImitationRunOptions& o) {
 
     const int epochs = round > 0 && o.on_policy_epochs > 0 ? o.on_policy_epochs : o.epochs;
     const int first_epoch = round == resume.round ? resume.epochs_done : 0;
-    const auto steps_per_epoch =
-        static_cast<int64_t>((data.size() + static_cast<size_t>(o.accumulate) - 1) /
-                             static_cast<size_t>(o.accumulate));
+    const auto steps_per_epoch = static_cast<int64_t>(
+        (data.size() + static_cast<size_t>(o.accumulate) - 1) / static_cast<size_t>(o.accumulate));
     LearningRateSchedule schedule;
     schedule.shape = o.cosine_decay ? LearningRateSchedule::Shape::Cosine
                                     : LearningRateSchedule::Shape::Constant;

@@ -34,7 +34,7 @@ struct ImitationRunOptions {
   float learning_rate = 1e-3f;  // the peak, per round
   bool cosine_decay = false;    // per round: down to a tenth of the peak at its last step
   int warmup_steps = 0;         // per round: linear warm-up
-  int accumulate = 8;  // sequences per optimizer step
+  int accumulate = 8;           // sequences per optimizer step
   uint64_t seed = 0;
   int threads = 2;
   sim::CameraConfig camera = reference_camera();

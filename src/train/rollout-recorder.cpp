@@ -37,8 +37,7 @@ void RolloutRecorder::reset(const eval::EpisodeContext& context) {
 
 bool RolloutRecorder::expert_acts(int step) {
   if (!student_ || episode_.takeover_step >= 0) return true;
-  if (step == 0 || step % schedule_.window_steps != 0 || takeover_.probability <= 0.0)
-    return false;
+  if (step == 0 || step % schedule_.window_steps != 0 || takeover_.probability <= 0.0) return false;
   const double u = static_cast<double>(splitmix64(&draws_) >> 11) * 0x1.0p-53;
   if (u >= takeover_.probability) return false;
   episode_.takeover_step = step;

@@ -268,8 +268,8 @@ TEST(Cli, BenchRejectsBadInputClearly) {
 TEST(Cli, DemoRunsTheShippedModelInClosedLoop) {
   std::filesystem::remove_all(edgevln::test::scratch_dir("cli-demo"));
   const auto dir = edgevln::test::scratch_dir("cli-demo");
-  CliRun r = run("episodes --split val_unseen --count 1 --seed 0 --out " + dir +
-                 "/val_unseen.json.gz");
+  CliRun r =
+      run("episodes --split val_unseen --count 1 --seed 0 --out " + dir + "/val_unseen.json.gz");
   ASSERT_EQ(r.status, 0) << r.output;
   r = run("demo --episodes 1 --threads 1 --out " + dir);
   ASSERT_EQ(r.status, 0) << r.output;

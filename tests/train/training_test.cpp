@@ -92,7 +92,7 @@ TEST(BackboneTrainer, ResumingFromACheckpointIsBitIdentical) {
   const std::string init = test::micro_backbone().llm_path;
   const std::string dir = test::scratch_dir("train");
   const auto set = training_set(5, 200);  // odd: each epoch ends on a 1-sequence step
-  train::LearningRateSchedule schedule;  // 3 steps per epoch: warm-up, then decay over both
+  train::LearningRateSchedule schedule;   // 3 steps per epoch: warm-up, then decay over both
   schedule.shape = train::LearningRateSchedule::Shape::Cosine;
   schedule.steps = 6;
   schedule.warmup_steps = 2;
