@@ -19,7 +19,7 @@
 #include "eval/evaluator.h"
 #include "train/backbone-trainer.h"
 #include "train/reference-model.h"
-#include "train/rollout-recorder.h"
+#include "train/window-collection.h"
 #include "train/window-sequences.h"
 
 using namespace edgevln;
@@ -56,13 +56,8 @@ int main(int argc, char** argv) {
     eval::EvalOptions rollout;
     rollout.camera = train::reference_camera();
     rollout.progress = false;
-    train::RolloutRecorder recorder(*vision, nullptr, driver_options);
     std::vector<train::TrainingSequence> windows;
-    for (const auto& episode : episodes) {
-      eval::run_episode(episode, {}, recorder, rollout);
-      const auto built = builder.build(recorder.finish());
-      windows.insert(windows.end(), built.begin(), built.end());
-    }
+    train::collect_windows(episodes, *vision, nullptr, {}, builder, rollout, "", false, &windows);
 
     train::TrainerOptions options;
     options.threads = threads;

@@ -12,8 +12,8 @@
 #include "eval/driver-agent.h"
 #include "eval/episode-io.h"
 #include "eval/evaluator.h"
-#include "eval/progress-bar.h"
 #include "train/backbone-trainer.h"
+#include "train/window-collection.h"
 #include "train/window-sequences.h"
 
 namespace edgevln::train {
@@ -68,37 +68,7 @@ std::vector<eval::Episode> round_episodes(const std::vector<eval::Episode>& all,
   return chosen;
 }
 
-struct CollectResult {
-  int episodes = 0, successes = 0, takeovers = 0;
-  size_t steps = 0, windows = 0, labels = 0;
-};
-
-// Rolls the episodes out with the expert (student null) or the driver, recording windows.
-CollectResult collect(const std::vector<eval::Episode>& episodes, VisionEncoder& vision,
-                      Driver* student, const ExpertTakeover& takeover,
-                      const WindowSequenceBuilder& builder, const eval::EvalOptions& eval_options,
-                      const std::string& label, bool progress, std::vector<TrainingSequence>* out) {
-  RolloutRecorder recorder(vision, student, builder.options(), takeover);
-  CollectResult r;
-  eval::ProgressBar bar(static_cast<int>(episodes.size()), 0, progress, label);
-  for (const auto& episode : episodes) {
-    const auto run = eval::run_episode(episode, {}, recorder, eval_options);
-    const RecordedEpisode recorded = recorder.finish();
-    r.takeovers += recorded.takeover_step >= 0 ? 1 : 0;
-    const auto windows = builder.build(recorded);
-    for (const auto& w : windows) r.labels += w.labels.size();
-    r.windows += windows.size();
-    r.steps += run.result.actions.size();
-    out->insert(out->end(), windows.begin(), windows.end());
-    ++r.episodes;
-    r.successes += run.result.success ? 1 : 0;
-    bar.update(r.episodes, r.successes, r.successes);
-  }
-  bar.finish();
-  return r;
-}
-
-nlohmann::json collect_json(const CollectResult& c) {
+nlohmann::json collect_json(const CollectionStats& c) {
   return {{"episodes", c.episodes},
           {"success_rate", c.episodes ? static_cast<double>(c.successes) / c.episodes : 0.0},
           {"mean_steps", c.episodes ? static_cast<double>(c.steps) / c.episodes : 0.0},
@@ -193,8 +163,8 @@ int run_imitation(const ImitationRunOptions& o) {
   if (!o.val_path.empty()) {
     auto val = eval::read_episodes(o.val_path).episodes;
     val.resize(std::min<size_t>(val.size(), 50));
-    collect(val, *vision, nullptr, {}, builder, rollout, "held-out expert windows", o.progress,
-            &held_out);
+    collect_windows(val, *vision, nullptr, {}, builder, rollout, "held-out expert windows",
+                    o.progress, &held_out);
   }
 
   std::vector<TrainingSequence> data;
@@ -212,7 +182,7 @@ int run_imitation(const ImitationRunOptions& o) {
     if (round > 0) round_rollout.max_steps = o.rollout_steps;  // the expert ends by itself
     ExpertTakeover takeover;
     if (round > 0) takeover = {o.expert_takeover, o.seed + static_cast<uint64_t>(round)};
-    const auto collected = collect(
+    const auto collected = collect_windows(
         episodes, *vision, student.get(), takeover, builder, round_rollout,
         "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress, &data);
     if (round < resume.round) continue;
