@@ -12,7 +12,7 @@ namespace edgevln::cli {
 
 void add_synth_command(CLI::App& app) {
   auto* cmd =
-      app.add_subcommand("synth", "Write a random-weight backbone pair (llm.gguf, vision.gguf)");
+      app.add_subcommand("synth", "Write a synthetic backbone pair (llm.gguf, vision.gguf)");
   auto opts = std::make_shared<SynthOptions>();
   auto ffn = std::make_shared<std::string>("f16");
   auto weights = std::make_shared<std::string>("f16");
@@ -32,15 +32,25 @@ void add_synth_command(CLI::App& app) {
                   "standard deviation of the LLM's random matrices")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  cmd->add_option("--vision-position-std", opts->vision_position_std,
-                  "standard deviation of the vision tower's position embedding")
-      ->check(CLI::PositiveNumber)
+  auto* position_std =
+      cmd->add_option("--vision-position-std", opts->vision_position_std,
+                      "standard deviation of the vision tower's position embedding")
+          ->check(CLI::PositiveNumber)
+          ->capture_default_str();
+  auto tower = std::make_shared<std::string>("random");
+  cmd->add_option("--vision-init", *tower,
+                  "random: random tower and projector; structured: each token holds its image "
+                  "region's low spatial frequencies per colour channel (docs/training.md)")
+      ->check(CLI::IsMember({"random", "structured"}))
       ->capture_default_str();
   auto parts = std::make_shared<std::string>("llm,vision");
   cmd->add_option("--parts", *parts, "which files to write: llm, vision or llm,vision")
       ->capture_default_str();
   cmd->add_option("--out", opts->out_dir, "output directory")->required();
-  cmd->callback([opts, ffn, weights, parts] {
+  cmd->callback([opts, ffn, weights, parts, tower, position_std] {
+    opts->structured_vision = *tower == "structured";
+    if (opts->structured_vision && position_std->count() > 0)
+      throw Error("--vision-position-std: the structured tower has no position embedding");
     opts->write_llm = parts->find("llm") != std::string::npos;
     opts->write_vision = parts->find("vision") != std::string::npos;
     if (!opts->write_llm && !opts->write_vision)

@@ -1,4 +1,5 @@
-// Random-weight backbones with the real Qwen2 tokenizer, for tests, demos and benchmarks.
+// Synthetic backbones with the real Qwen2 tokenizer (random weights, or a structured vision
+// tower), for tests, demos, benchmarks and training from scratch.
 #pragma once
 
 #include <cstdint>
@@ -30,6 +31,10 @@ struct SynthOptions {
   // Standard deviation of the vision tower's position embedding (uniform); at 0.5 it is as
   // large as the patch content, and every frame's tokens share it.
   float vision_position_std = 0.5f;
+  // The tower keeps the frame's layout legible (each token: its region's low spatial
+  // frequencies per colour channel, linearly) instead of random features; see synth.cpp.
+  // Its position embedding is zero, so vision_position_std does not apply.
+  bool structured_vision = false;
 };
 
 struct SynthResult {

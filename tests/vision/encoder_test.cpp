@@ -1,6 +1,8 @@
 #include <edgevln/edgevln.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "test-support.h"
@@ -29,4 +31,57 @@ TEST(VisionEncoder, RejectsZeroSizedImagesAndWrongFiles) {
   auto encoder = VisionEncoder::load(files.vision_path);
   EXPECT_THROW(encoder->encode(Image{}), Error);
   EXPECT_THROW(VisionEncoder::load(files.llm_path), Error);  // an LLM is not a vision file
+}
+
+// The structured tower (synth --vision-init structured) must keep the frame's layout: through
+// the real encoder (patch conv, blocks, mlp2x_gelu projector, bilinear pooling) each pooled
+// token is a fixed linear function of its region's mean colour, so a frame whose left half is
+// one colour and right half another gives the two colours' tokens in the two halves.
+TEST(VisionEncoder, TheStructuredTowerKeepsEachRegionsColour) {
+  SynthOptions options;
+  options.preset = "tiny";
+  options.seed = 3;
+  options.structured_vision = true;
+  options.write_llm = false;
+  options.out_dir = test::scratch_dir("structured-tower");
+  auto encoder = VisionEncoder::load(synthesize_backbone(options).vision_path);
+  const int size = encoder->image_size(), dim = encoder->embedding_dim();
+  const int grid = static_cast<int>(std::lround(std::sqrt(encoder->tokens_per_frame())));
+  auto frame = [size](std::array<uint8_t, 3> left, std::array<uint8_t, 3> right) {
+    Image image{size, size, std::vector<uint8_t>(static_cast<size_t>(size * size * 3))};
+    for (int y = 0; y < size; ++y)
+      for (int x = 0; x < size; ++x)
+        for (int c = 0; c < 3; ++c)
+          image.rgb[static_cast<size_t>((y * size + x) * 3 + c)] =
+              x < size / 2 ? left[c] : right[c];
+    return image;
+  };
+  const std::array<uint8_t, 3> red{200, 40, 100}, teal{20, 160, 60}, mid{110, 100, 80};
+  const auto a = encoder->encode(frame(red, red));
+  const auto b = encoder->encode(frame(teal, teal));
+  const auto m = encoder->encode(frame(mid, mid));
+  const auto split = encoder->encode(frame(red, teal));
+  auto row = [dim](const std::vector<float>& v, int token) {
+    return std::vector<float>(v.begin() + token * dim, v.begin() + (token + 1) * dim);
+  };
+  double scale = 0, a_b = 0;
+  for (int i = 0; i < dim; ++i) {
+    scale = std::max(scale, static_cast<double>(std::fabs(a[static_cast<size_t>(i)])));
+    a_b += std::fabs(a[static_cast<size_t>(i)] - b[static_cast<size_t>(i)]);
+  }
+  ASSERT_GT(scale, 0.1);
+  EXPECT_GT(a_b / dim, 0.05 * scale);  // the two colours give different tokens
+  for (int token = 0; token < grid * grid; ++token) {
+    const auto ra = row(a, token), rb = row(b, token), rm = row(m, token), rs = row(split, token);
+    const bool left = token % grid < grid / 2;
+    for (int i = 0; i < dim; ++i) {
+      // Uniform frames: every token the same, and linear in the colour (through the GELU).
+      ASSERT_NEAR(ra[static_cast<size_t>(i)], a[static_cast<size_t>(i)], 1e-4 * scale);
+      ASSERT_NEAR(ra[static_cast<size_t>(i)] + rb[static_cast<size_t>(i)],
+                  2 * rm[static_cast<size_t>(i)], 1e-3 * scale);
+      ASSERT_NEAR(rs[static_cast<size_t>(i)],
+                  left ? ra[static_cast<size_t>(i)] : rb[static_cast<size_t>(i)], 1e-3 * scale)
+          << "token " << token;
+    }
+  }
 }
