@@ -194,80 +194,6 @@ void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o
   write_tensors(writer, plan, o.seed, progress);
 }
 
-// The random tower's features are a random nonlinear function of the whole frame (its
-// attention mixes every patch into every token). The structured tower keeps the frame's layout
-// legible instead: each patch token is the patch's lowest 2-D DCT frequencies per colour
-// channel (scaled so that the DC term is the mean normalised pixel), every block adds nothing
-// (zero output projections), and the projector passes the features through its GELU unchanged
-// (GELU(x) - GELU(-x) = x) into a fixed random projection to projector_dim. So each pooled token
-// describes the colour and coarse shading of its region of the image, linearly.
-std::vector<TensorPlan> structured_tower_plan(const VisionShape& s, const VisionConfig& config,
-                                              ggml_type t, uint64_t seed) {
-  const int64_t w = s.width, f = s.ff, p = s.patch, d = s.projector_dim, grid = config.patch_grid();
-  if (2 * w > d)
-    throw Error("synth: the structured tower needs projector_dim >= 2 x width (" +
-                std::to_string(d) + " < 2 x " + std::to_string(w) + ")");
-  // Output o reads channel o % 3 at the (o / 3)-th frequency pair in order of u + v, then u.
-  std::vector<std::pair<int, int>> frequencies;
-  for (int sum = 0; static_cast<int64_t>(frequencies.size()) * 3 < w; ++sum)
-    for (int u = 0; u <= sum; ++u) frequencies.push_back({u, sum - u});
-  const double pi = std::acos(-1.0), size = static_cast<double>(p);
-  auto dct = [size, pi](int k, int x) {
-    const double a = k == 0 ? std::sqrt(1.0 / size) : std::sqrt(2.0 / size);
-    return a * std::cos(pi * (2 * x + 1) * k / (2.0 * size));
-  };
-  auto patch = [=](int64_t i) {  // ggml layout [x, y, channel, output]
-    const int64_t x = i % p, y = i / p % p, c = i / (p * p) % 3, o = i / (p * p * 3);
-    if (o % 3 != c) return 0.0f;
-    const auto [u, v] = frequencies[static_cast<size_t>(o / 3)];
-    return static_cast<float>(dct(u, static_cast<int>(x)) * dct(v, static_cast<int>(y)) / size);
-  };
-  auto expand = [w](int64_t i) {  // [w, d]: hidden j holds +x_j, hidden w + j holds -x_j
-    const int64_t in = i % w, hidden = i / w;
-    return hidden == in ? 1.0f : hidden == in + w ? -1.0f : 0.0f;
-  };
-  // [d, d]: output o = sum_j R[o][j] (h_j - h_{w+j}) = sum_j R[o][j] x_j, R uniform with
-  // standard deviation 1/sqrt(w), so outputs keep the features' scale.
-  auto random_projection = std::make_shared<std::vector<float>>(static_cast<size_t>(d * w));
-  TensorRng rng(seed, "mm.2.weight");
-  const float amplitude = std::sqrt(3.0f / static_cast<float>(w));
-  for (auto& r : *random_projection) r = amplitude * rng.uniform_symmetric();
-  auto project = [w, d, random_projection](int64_t i) {
-    const int64_t hidden = i % d, o = i / d;
-    if (hidden >= 2 * w) return 0.0f;
-    const float r = (*random_projection)[static_cast<size_t>(o * w + hidden % w)];
-    return hidden < w ? r : -r;
-  };
-  auto fan_in = [](int64_t n) { return 1.0f / std::sqrt(static_cast<float>(n)); };
-  std::vector<TensorPlan> plan = {
-      {"v.patch_embd.weight", t, {p, p, 3, w}, Init::Explicit, 0, patch},
-      {"v.patch_embd.bias", GGML_TYPE_F32, {w}, Init::Zeros, 0},
-      {"v.position_embd.weight", t, {w, grid * grid}, Init::Zeros, 0},
-  };
-  for (uint32_t l = 0; l < s.layers_stored; ++l) {
-    auto name = [&](const std::string& suffix) { return vision_layer_tensor(l, suffix.c_str()); };
-    for (const char* proj : {"attn_q", "attn_k", "attn_v"}) {
-      plan.push_back({name(std::string(proj) + ".weight"), t, {w, w}, Init::Uniform, fan_in(w)});
-      plan.push_back({name(std::string(proj) + ".bias"), GGML_TYPE_F32, {w}, Init::Zeros, 0});
-    }
-    plan.push_back({name("attn_out.weight"), t, {w, w}, Init::Zeros, 0});
-    plan.push_back({name("attn_out.bias"), GGML_TYPE_F32, {w}, Init::Zeros, 0});
-    for (const char* norm : {"ln1", "ln2"}) {
-      plan.push_back({name(std::string(norm) + ".weight"), GGML_TYPE_F32, {w}, Init::Ones, 0});
-      plan.push_back({name(std::string(norm) + ".bias"), GGML_TYPE_F32, {w}, Init::Zeros, 0});
-    }
-    plan.push_back({name("ffn_up.weight"), t, {w, f}, Init::Uniform, fan_in(w)});
-    plan.push_back({name("ffn_up.bias"), GGML_TYPE_F32, {f}, Init::Zeros, 0});
-    plan.push_back({name("ffn_down.weight"), t, {f, w}, Init::Zeros, 0});
-    plan.push_back({name("ffn_down.bias"), GGML_TYPE_F32, {w}, Init::Zeros, 0});
-  }
-  plan.push_back({"mm.0.weight", t, {w, d}, Init::Explicit, 0, expand});
-  plan.push_back({"mm.0.bias", GGML_TYPE_F32, {d}, Init::Zeros, 0});
-  plan.push_back({"mm.2.weight", t, {d, d}, Init::Explicit, 0, project});
-  plan.push_back({"mm.2.bias", GGML_TYPE_F32, {d}, Init::Zeros, 0});
-  return plan;
-}
-
 std::vector<TensorPlan> random_tower_plan(const VisionShape& s, const VisionConfig& config,
                                           ggml_type t, float position_std) {
   const int64_t w = s.width, f = s.ff, p = s.patch, d = s.projector_dim, grid = config.patch_grid();
@@ -303,6 +229,72 @@ std::vector<TensorPlan> random_tower_plan(const VisionShape& s, const VisionConf
   return plan;
 }
 
+bool ends_with(const std::string& text, const std::string& suffix) {
+  return text.size() >= suffix.size() &&
+         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// The random tower's features are a random nonlinear function of the whole frame (its
+// attention mixes every patch into every token). The structured tower, the same tensors with
+// other values, keeps the frame's layout legible instead: each patch token is the patch's
+// lowest 2-D DCT frequencies per colour channel (scaled so that the DC term is the mean
+// normalised pixel), every block adds nothing (zero output projections), and the projector
+// passes the features through its GELU unchanged (GELU(x) - GELU(-x) = x) into a fixed random
+// projection to projector_dim. So each pooled token describes the colour and coarse shading of
+// its region of the image, linearly. Attention and FFN input matrices keep their random values.
+void make_structured(std::vector<TensorPlan>& plan, const VisionShape& s, uint64_t seed) {
+  const int64_t w = s.width, p = s.patch, d = s.projector_dim;
+  if (2 * w > d)
+    throw Error("synth: the structured tower needs projector_dim >= 2 x width (" +
+                std::to_string(d) + " < 2 x " + std::to_string(w) + ")");
+  // Output o reads channel o % 3 at the (o / 3)-th frequency pair in order of u + v, then u.
+  std::vector<std::pair<int, int>> frequencies;
+  for (int sum = 0; static_cast<int64_t>(frequencies.size()) * 3 < w; ++sum)
+    for (int u = 0; u <= sum; ++u) frequencies.push_back({u, sum - u});
+  const double pi = std::acos(-1.0), size = static_cast<double>(p);
+  auto dct = [size, pi](int k, int x) {
+    const double a = k == 0 ? std::sqrt(1.0 / size) : std::sqrt(2.0 / size);
+    return a * std::cos(pi * (2 * x + 1) * k / (2.0 * size));
+  };
+  auto patch = [=](int64_t i) {  // ggml layout [x, y, channel, output]
+    const int64_t x = i % p, y = i / p % p, c = i / (p * p) % 3, o = i / (p * p * 3);
+    if (o % 3 != c) return 0.0f;
+    const auto [u, v] = frequencies[static_cast<size_t>(o / 3)];
+    return static_cast<float>(dct(u, static_cast<int>(x)) * dct(v, static_cast<int>(y)) / size);
+  };
+  auto expand = [w](int64_t i) {  // [w, d]: hidden j holds +x_j, hidden w + j holds -x_j
+    const int64_t in = i % w, hidden = i / w;
+    return hidden == in ? 1.0f : hidden == in + w ? -1.0f : 0.0f;
+  };
+  // [d, d]: output o = sum_j R[o][j] (h_j - h_{w+j}) = sum_j R[o][j] x_j, R uniform with
+  // standard deviation 1/sqrt(w), so outputs keep the features' scale.
+  auto random_projection = std::make_shared<std::vector<float>>(static_cast<size_t>(d * w));
+  TensorRng rng(seed, "mm.2.weight");
+  const float amplitude = std::sqrt(3.0f / static_cast<float>(w));
+  for (auto& r : *random_projection) r = amplitude * rng.uniform_symmetric();
+  auto project = [w, d, random_projection](int64_t i) {
+    const int64_t hidden = i % d, o = i / d;
+    if (hidden >= 2 * w) return 0.0f;
+    const float r = (*random_projection)[static_cast<size_t>(o * w + hidden % w)];
+    return hidden < w ? r : -r;
+  };
+  for (auto& t : plan) {
+    const std::string& n = t.name;
+    if (n == "v.patch_embd.weight") {
+      t.init = Init::Explicit, t.value = patch;
+    } else if (n == "mm.0.weight") {
+      t.init = Init::Explicit, t.value = expand;
+    } else if (n == "mm.2.weight") {
+      t.init = Init::Explicit, t.value = project;
+    } else if (ends_with(n, ".bias") || n == "v.position_embd.weight" ||
+               ends_with(n, "attn_out.weight") || ends_with(n, "ffn_down.weight")) {
+      t.init = Init::Zeros;
+    } else if (ends_with(n, "ln1.weight") || ends_with(n, "ln2.weight")) {
+      t.init = Init::Ones;
+    }
+  }
+}
+
 void write_vision(const std::string& path, const VisionShape& s, const SynthOptions& o,
                   const ProgressFn& progress) {
   GgufWriter writer(path);
@@ -310,9 +302,8 @@ void write_vision(const std::string& path, const VisionShape& s, const SynthOpti
   write_vision_config(writer, config);
   writer.set_string("general.name", "edgevln-synth-" + o.preset + "-vision");
   writer.set_string("edgevln.synth.recipe", recipe(o, "vision"));
-  const auto plan = o.structured_vision
-                        ? structured_tower_plan(s, config, o.weight_type, o.seed + 1)
-                        : random_tower_plan(s, config, o.weight_type, o.vision_position_std);
+  auto plan = random_tower_plan(s, config, o.weight_type, o.vision_position_std);
+  if (o.structured_vision) make_structured(plan, s, o.seed + 1);
   write_tensors(writer, plan, o.seed + 1, progress);
 }
 
