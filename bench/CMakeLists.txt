@@ -1,4 +1,5 @@
-foreach(bench vision-throughput tap-cost driver-strategies batch-invariance image-ablation)
+foreach(bench vision-throughput tap-cost driver-strategies batch-invariance image-ablation
+    frame-probe)
   add_executable(bench-${bench} ${bench}.cpp)
   target_include_directories(bench-${bench} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(bench-${bench} PRIVATE edgevln)

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Action statistics of an evaluation's results.jsonl (`edgevln eval` / `edgevln demo`).
 
-Prints the action distribution, the entropy of the next action given the previous k actions
+Prints the action distribution, the single turns (a ← or → between two ↑: the expert's
+zigzag), the entropy of the next action given the previous k actions
 (k = 0..3, plug-in estimates from n-gram counts over the episodes' `actions` strings), and how
 often the first turn goes the way the instruction's first "left"/"right" says (episodes whose
 instruction has such a word before any "around", and whose first non-forward action is a turn).
@@ -54,6 +55,8 @@ def main():
     total = sum(counts.values())
     print(f"{len(rows)} episodes, {total} actions, {total / len(rows):.1f} per episode")
     print("  ".join(f"{NAMES.get(a, a)} {100 * c / total:.1f} %" for a, c in sorted(counts.items())))
+    single = sum(len(re.findall(r"(?<=1)[23](?=1)", s)) for s in sequences)
+    print(f"single turns between two forward steps: {single}")
     print("entropy of the next action given k previous (nats): " +
           "  ".join(f"k={k} {conditional_entropy(sequences, k):.3f}" for k in range(4)))
     agree, counted = first_turn_agreement(rows)

@@ -4,8 +4,9 @@
 // times: as recorded, with every image row set to zero, and with the image rows of each window
 // permuted at random among its image positions (the same rows, in the wrong places). A model
 // that uses what it sees loses accuracy in the last two; one that reads only the text and its
-// own earlier answers does not.
-// Usage: bench-image-ablation LLM VISION EPISODES [N=30] [THREADS=1]
+// own earlier answers does not. TOLERANCE is the expert's (train-backbone --expert-tolerance):
+// score a model on the teacher it was trained with.
+// Usage: bench-image-ablation LLM VISION EPISODES [N=30] [THREADS=1] [TOLERANCE=0.5]
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
@@ -27,22 +28,28 @@ using namespace edgevln;
 namespace {
 
 void report(const char* name, const train::EpochStats& s) {
-  std::printf("%-22s %8lld labels  loss %.4f  accuracy %.2f %%\n", name,
-              static_cast<long long>(s.labels), s.mean_loss, 100.0 * s.accuracy);
+  std::printf("%-22s %8lld labels  loss %.4f  accuracy %.2f %%  keyframes %.2f %% of %lld\n", name,
+              static_cast<long long>(s.labels), s.mean_loss, 100.0 * s.accuracy,
+              100.0 * s.keyframe_accuracy, static_cast<long long>(s.keyframe_labels));
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 4) {
-    std::fprintf(stderr, "usage: %s LLM VISION EPISODES [N=30] [THREADS=1]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s LLM VISION EPISODES [N=30] [THREADS=1] [TOLERANCE=0.5]\n",
+                 argv[0]);
     return 2;
   }
   try {
     const std::string llm_path = argv[1], vision_path = argv[2], episodes_path = argv[3];
     const int count = argc > 4 ? std::atoi(argv[4]) : 30;
     const int threads = argc > 5 ? std::atoi(argv[5]) : 1;
+    train::ExpertOptions expert;
+    expert.follower.tolerance_turns = argc > 6 ? std::atof(argv[6]) : 0.5;
     if (count < 1 || threads < 1) throw Error("N and THREADS must be >= 1");
+    if (!(expert.follower.tolerance_turns >= 0.5 && expert.follower.tolerance_turns <= 3.0))
+      throw Error(std::string("TOLERANCE is ") + argv[6] + ", expected 0.5..3 turns");
 
     RuntimeOptions runtime;
     runtime.threads = threads;
@@ -57,7 +64,8 @@ int main(int argc, char** argv) {
     rollout.camera = train::reference_camera();
     rollout.progress = false;
     std::vector<train::TrainingSequence> windows;
-    train::collect_windows(episodes, *vision, nullptr, {}, builder, rollout, "", false, &windows);
+    train::collect_windows(episodes, *vision, nullptr, expert, builder, rollout, "", false,
+                           &windows);
 
     train::TrainerOptions options;
     options.threads = threads;

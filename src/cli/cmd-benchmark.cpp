@@ -3,6 +3,7 @@
 
 #include "cli/commands.h"
 #include "cli/model-options.h"
+#include "eval/baseline-agents.h"
 #include "eval/driver-agent.h"
 #include "eval/episode-generator.h"
 #include "eval/evaluator.h"
@@ -49,10 +50,25 @@ void add_benchmark_commands(CLI::App& app) {
       ->capture_default_str();
   v->add_option("--limit", options->limit, "at most this many episodes (0 = all)");
   v->add_option("--seed", options->seed, "seed of the random agent")->capture_default_str();
+  auto follower = std::make_shared<sim::FollowerConfig>();
+  auto* tolerance =
+      v->add_option("--expert-tolerance", follower->tolerance_turns,
+                    "--agent expert: turn when the target is more than this many turns off the "
+                    "heading (train-backbone --expert-tolerance)")
+          ->check(CLI::Range(0.5, 3.0))
+          ->capture_default_str();
   v->add_flag("--maps", options->write_maps, "write a top-down map PNG per episode");
   add_camera_options(v, options->camera);
-  v->callback([options, shard, model] {
+  v->callback([options, shard, model, follower, tolerance] {
     eval::parse_shard(*shard, &options->shard_index, &options->shard_count);
+    if (tolerance->count() > 0 && options->agent_name != "expert")
+      throw Error("--expert-tolerance applies to --agent expert only, not " + options->agent_name);
+    if (options->agent_name == "expert") {
+      const sim::FollowerConfig config = *follower;
+      g_exit_status =
+          eval::run_eval_command(*options, [config] { return eval::make_expert_agent(config); });
+      return;
+    }
     if (options->agent_name != "driver") {
       g_exit_status = eval::run_eval_command(
           *options, eval::baseline_agent_factory(options->agent_name, options->seed));

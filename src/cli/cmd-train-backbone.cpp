@@ -33,6 +33,16 @@ void add_train_backbone_command(CLI::App& app) {
                   "boundary, for the rest of the episode")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd->add_option("--expert-tolerance", o->expert_tolerance,
+                  "the expert turns when its target is more than this many turns (15 degrees) "
+                  "off its heading: 0.5 aims closest but zigzags, 1 goes straighter")
+      ->check(CLI::Range(0.5, 3.0))
+      ->capture_default_str();
+  cmd->add_option("--keyframe-weight", o->keyframe_weight,
+                  "how many times a keyframe label (one that repeating the previous action "
+                  "would miss) counts in the loss")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   cmd->add_option("--lr", o->learning_rate, "AdamW peak learning rate")->capture_default_str();
   cmd->add_option("--lr-schedule", *schedule,
                   "per round: constant, or cosine (down to a tenth of --lr at the round's end)")

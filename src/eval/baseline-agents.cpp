@@ -11,14 +11,16 @@ namespace {
 
 class ExpertAgent : public Agent {
  public:
+  explicit ExpertAgent(const sim::FollowerConfig& config) : config_(config) {}
   void reset(const EpisodeContext& ctx) override {
     env_ = &ctx.environment;
-    follower_.emplace(env_->goal_field());
+    follower_.emplace(env_->goal_field(), config_);
   }
   Action act(const Observation&) override { return follower_->next_action(env_->state()); }
   bool needs_observation() const override { return false; }
 
  private:
+  sim::FollowerConfig config_;
   const sim::Environment* env_ = nullptr;
   std::optional<sim::ShortestPathFollower> follower_;
 };
@@ -59,8 +61,8 @@ class ForwardAgent : public Agent {
 
 }  // namespace
 
-std::unique_ptr<Agent> make_expert_agent() {
-  return std::make_unique<ExpertAgent>();
+std::unique_ptr<Agent> make_expert_agent(const sim::FollowerConfig& config) {
+  return std::make_unique<ExpertAgent>(config);
 }
 std::unique_ptr<Agent> make_random_agent(uint64_t seed) {
   return std::make_unique<RandomAgent>(seed);

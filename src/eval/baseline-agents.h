@@ -9,10 +9,11 @@
 #include <string>
 
 #include "eval/agent.h"
+#include "sim/shortest-path-follower.h"
 
 namespace edgevln::eval {
 
-std::unique_ptr<Agent> make_expert_agent();
+std::unique_ptr<Agent> make_expert_agent(const sim::FollowerConfig& config = {});
 std::unique_ptr<Agent> make_random_agent(uint64_t seed);
 std::unique_ptr<Agent> make_forward_agent(int forward_steps = 40);
 // "expert", "random" or "forward"; throws Error naming the accepted names otherwise.

@@ -25,9 +25,9 @@ Action ShortestPathFollower::next_action(const AgentState& state) const {
   const Vec2 dir = target - p;
   if (length(dir) < 1e-6) return Action::Stop;
   const double delta = wrap_angle(yaw_of_direction(dir) - state.yaw);
-  const double half_turn = config_.turn_deg * kPi / 360.0 + 1e-6;
-  if (delta > half_turn) return Action::TurnLeft;
-  if (delta < -half_turn) return Action::TurnRight;
+  const double tolerance = config_.tolerance_turns * config_.turn_deg * kPi / 180.0 + 1e-6;
+  if (delta > tolerance) return Action::TurnLeft;
+  if (delta < -tolerance) return Action::TurnRight;
   return Action::Forward;
 }
 

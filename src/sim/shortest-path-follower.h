@@ -1,7 +1,8 @@
 // The expert: a greedy shortest-path follower on the grid, like Habitat's
 // ShortestPathFollower. It aims at the farthest point of the geodesic path within a short
-// look-ahead that is in line of sight, turns when that direction is more than half a turn
-// away from the heading, moves forward otherwise, and stops within `stop_radius` of the goal.
+// look-ahead that is in line of sight, turns when that direction is more than a tolerance
+// (half a turn by default) away from the heading, moves forward otherwise, and stops within
+// `stop_radius` of the goal.
 #pragma once
 
 #include "sim/agent-motion.h"
@@ -13,6 +14,10 @@ struct FollowerConfig {
   double stop_radius = 0.5;  // metres of geodesic distance to the goal
   double lookahead = 1.0;    // metres along the grid path
   double turn_deg = 15.0;
+  // Turns when the target is more than this many turns off the heading. Half a turn keeps the
+  // heading closest to the target but zigzags (←↑→↑) along straight legs; one turn lets the
+  // heading err by up to a turn and corrects less often.
+  double tolerance_turns = 0.5;
 };
 
 class ShortestPathFollower {

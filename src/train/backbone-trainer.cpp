@@ -23,9 +23,38 @@ namespace edgevln::train {
 namespace {
 
 struct PassResult {
-  float loss = 0;
+  double loss_sum = 0;  // unweighted cross-entropy summed over the labels
   int labels = 0, correct = 0;
+  int keyframe_labels = 0, keyframe_correct = 0;
 };
+
+// The graph's label rows: every label once, keyframes `weight` times in all, so that the
+// graph's mean cross-entropy is the weighted objective.
+struct LabelRows {
+  std::vector<int32_t> positions, labels;
+  std::vector<size_t> first;  // per label: its first row
+};
+
+LabelRows label_rows(const TrainingSequence& s, int keyframe_weight) {
+  LabelRows rows;
+  for (size_t i = 0; i < s.labels.size(); ++i) {
+    rows.first.push_back(rows.positions.size());
+    const bool keyframe = !s.keyframes.empty() && s.keyframes[i];
+    for (int k = 0; k < (keyframe ? keyframe_weight : 1); ++k) {
+      rows.positions.push_back(s.label_positions[i]);
+      rows.labels.push_back(s.labels[i]);
+    }
+  }
+  return rows;
+}
+
+// -log softmax(row)[column], in double.
+double cross_entropy(const float* row, size_t columns, int column) {
+  const double top = *std::max_element(row, row + columns);
+  double sum = 0;
+  for (size_t c = 0; c < columns; ++c) sum += std::exp(double(row[c]) - top);
+  return top + std::log(sum) - double(row[column]);
+}
 
 class GgmlBackboneTrainer final : public BackboneTrainer {
  public:
@@ -53,7 +82,7 @@ class GgmlBackboneTrainer final : public BackboneTrainer {
   // One forward (and with `backward`, the gradient accumulated into the optimizer state).
   PassResult run(const TrainingSequence& s, const std::string& where, bool backward, int tap_layer,
                  ForwardResult* out);
-  void fill_inputs(const SequenceGraph& g, const TrainingSequence& s);
+  void fill_inputs(const SequenceGraph& g, const TrainingSequence& s, const LabelRows& rows);
   void accumulate(const SequenceGraph& g, const TrainingSequence& s);
   std::vector<size_t> epoch_order(size_t count) const;
 
@@ -81,6 +110,9 @@ GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
     if (std::count(options_.candidates.begin(), options_.candidates.end(), t) > 1)
       throw Error("trainer: candidate token " + std::to_string(t) + " is listed twice");
   }
+  if (options_.keyframe_weight < 1)
+    throw Error("trainer: keyframe weight is " + std::to_string(options_.keyframe_weight) +
+                ", expected >= 1 (how many times a keyframe label counts)");
   if (options_.accumulation < 1)
     throw Error("trainer: accumulation is " + std::to_string(options_.accumulation) +
                 ", expected >= 1 sequence per optimizer step");
@@ -98,7 +130,8 @@ GgmlBackboneTrainer::~GgmlBackboneTrainer() {
   ggml_backend_free(backend_);
 }
 
-void GgmlBackboneTrainer::fill_inputs(const SequenceGraph& g, const TrainingSequence& s) {
+void GgmlBackboneTrainer::fill_inputs(const SequenceGraph& g, const TrainingSequence& s,
+                                      const LabelRows& label) {
   const auto n = static_cast<int64_t>(s.tokens.size());
   const int64_t e = weights_.config().n_embd;
   const size_t row_bytes = static_cast<size_t>(e) * sizeof(float);
@@ -122,8 +155,8 @@ void GgmlBackboneTrainer::fill_inputs(const SequenceGraph& g, const TrainingSequ
     std::fill(mask.begin() + q * n + q + 1, mask.begin() + (q + 1) * n,
               -std::numeric_limits<float>::infinity());
   ggml_backend_tensor_set(g.mask, mask.data(), 0, mask.size() * sizeof(float));
-  ggml_backend_tensor_set(g.label_rows, s.label_positions.data(), 0,
-                          s.label_positions.size() * sizeof(int32_t));
+  ggml_backend_tensor_set(g.label_rows, label.positions.data(), 0,
+                          label.positions.size() * sizeof(int32_t));
 
   if (g.output_rows) {
     const float* head = f32_data(weights_.output());
@@ -132,10 +165,10 @@ void GgmlBackboneTrainer::fill_inputs(const SequenceGraph& g, const TrainingSequ
                               j * row_bytes, row_bytes);
   }
   const auto columns = static_cast<size_t>(g.targets->ne[0]);
-  std::vector<float> targets(columns * s.labels.size(), 0.0f);
-  for (size_t i = 0; i < s.labels.size(); ++i)
-    targets[i * columns + static_cast<size_t>(target_column(s.labels[i], options_.candidates))] =
-        1.0f;
+  std::vector<float> targets(columns * label.labels.size(), 0.0f);
+  for (size_t i = 0; i < label.labels.size(); ++i)
+    targets[i * columns +
+            static_cast<size_t>(target_column(label.labels[i], options_.candidates))] = 1.0f;
   ggml_backend_tensor_set(g.targets, targets.data(), 0, targets.size() * sizeof(float));
 }
 
@@ -160,9 +193,10 @@ void GgmlBackboneTrainer::accumulate(const SequenceGraph& g, const TrainingSeque
 PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string& where,
                                     bool backward, int tap_layer, ForwardResult* out) {
   check_sequence(s, weights_.config(), options_.candidates, where);
+  const LabelRows label = label_rows(s, options_.keyframe_weight);
   GraphShape shape;
   shape.positions = static_cast<int>(s.tokens.size());
-  shape.labels = static_cast<int>(s.labels.size());
+  shape.labels = static_cast<int>(label.positions.size());
   shape.candidates = static_cast<int>(options_.candidates.size());
   shape.tap_layer = tap_layer;
   shape.backward = backward;
@@ -173,25 +207,32 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
       throw Error(where + ": cannot allocate the compute graph of " +
                   std::to_string(shape.positions) + " positions");
     if (backward) ggml_graph_reset(g.graph);  // loss gradient 1
-    fill_inputs(g, s);
+    fill_inputs(g, s, label);
     if (ggml_backend_graph_compute(backend_, g.graph) != GGML_STATUS_SUCCESS)
       throw Error(where + ": ggml could not compute the training graph");
-    ggml_backend_tensor_get(g.loss, &result.loss, 0, sizeof(float));
     const auto columns = static_cast<size_t>(g.logits->ne[0]);
+    std::vector<float> all_rows(columns * label.positions.size());
+    ggml_backend_tensor_get(g.logits, all_rows.data(), 0, all_rows.size() * sizeof(float));
     std::vector<float> logits(columns * s.labels.size());
-    ggml_backend_tensor_get(g.logits, logits.data(), 0, logits.size() * sizeof(float));
-    result.labels = shape.labels;
+    result.labels = static_cast<int>(s.labels.size());
     for (size_t i = 0; i < s.labels.size(); ++i) {
-      const float* row = logits.data() + i * columns;
-      const auto best = std::max_element(row, row + columns) - row;
-      result.correct += best == target_column(s.labels[i], options_.candidates);
+      const float* row = all_rows.data() + label.first[i] * columns;
+      std::copy(row, row + columns, logits.begin() + static_cast<std::ptrdiff_t>(i * columns));
+      const int column = target_column(s.labels[i], options_.candidates);
+      const bool correct = std::max_element(row, row + columns) - row == column;
+      result.loss_sum += cross_entropy(row, columns, column);
+      result.correct += correct;
+      if (!s.keyframes.empty() && s.keyframes[i]) {
+        ++result.keyframe_labels;
+        result.keyframe_correct += correct;
+      }
     }
     if (backward) accumulate(g, s);
     if (out) {
-      out->rows = shape.labels;
+      out->rows = result.labels;
       out->columns = static_cast<int>(columns);
       out->logits = std::move(logits);
-      out->loss = result.loss;
+      ggml_backend_tensor_get(g.loss, &out->loss, 0, sizeof(float));
       if (g.tap) {
         out->hidden.resize(static_cast<size_t>(ggml_nelements(g.tap)));
         ggml_backend_tensor_get(g.tap, out->hidden.data(), 0, ggml_nbytes(g.tap));
@@ -229,7 +270,7 @@ EpochStats GgmlBackboneTrainer::train_epoch(const std::vector<TrainingSequence>&
     const size_t index = order[static_cast<size_t>(i)];
     const PassResult r =
         run(sequences[index], "training sequence " + std::to_string(index), true, -1, nullptr);
-    counters_.epoch_loss_sum += double(r.loss) * r.labels;
+    counters_.epoch_loss_sum += r.loss_sum;
     counters_.epoch_labels += r.labels;
     counters_.epoch_correct += r.correct;
     counters_.epoch_position = i + 1;
@@ -268,17 +309,21 @@ EpochStats GgmlBackboneTrainer::evaluate(const std::vector<TrainingSequence>& se
   EpochStats stats;
   stats.epoch = -1;
   double loss_sum = 0;
-  int64_t correct = 0;
+  int64_t correct = 0, keyframe_correct = 0;
   for (size_t i = 0; i < sequences.size(); ++i) {
     const PassResult r =
         run(sequences[i], "evaluation sequence " + std::to_string(i), false, -1, nullptr);
-    loss_sum += double(r.loss) * r.labels;
+    loss_sum += r.loss_sum;
     stats.labels += r.labels;
     correct += r.correct;
+    stats.keyframe_labels += r.keyframe_labels;
+    keyframe_correct += r.keyframe_correct;
   }
   stats.sequences = static_cast<int>(sequences.size());
   stats.mean_loss = loss_sum / double(stats.labels);
   stats.accuracy = double(correct) / double(stats.labels);
+  if (stats.keyframe_labels > 0)
+    stats.keyframe_accuracy = double(keyframe_correct) / double(stats.keyframe_labels);
   stats.steps = optimizer_.steps();
   return stats;
 }

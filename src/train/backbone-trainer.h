@@ -29,6 +29,9 @@ struct TrainerOptions {
   // The softmax and cross-entropy run over these tokens only (the driver's answer grammar
   // allows nothing else); accuracy is the argmax among them. Empty = the whole vocabulary.
   std::vector<int32_t> candidates;
+  // Each keyframe label (TrainingSequence::keyframes) counts this many times in the training
+  // loss (keyframe-focused behaviour cloning); 1 = every label alike. Statistics are unweighted.
+  int keyframe_weight = 1;
 };
 
 struct EpochStats {
@@ -38,6 +41,9 @@ struct EpochStats {
   double mean_loss = 0;  // cross-entropy per label row
   double accuracy = 0;   // label rows whose argmax is the label
   int64_t steps = 0;     // optimizer steps taken so far in the run
+  // evaluate() only: the keyframe labels among them and the accuracy on those.
+  int64_t keyframe_labels = 0;
+  double keyframe_accuracy = 0;
 };
 
 struct TrainProgress {
@@ -52,7 +58,7 @@ using TrainProgressFn = std::function<void(const TrainProgress&)>;
 struct ForwardResult {
   int rows = 0, columns = 0;  // label rows x (candidates or vocabulary)
   std::vector<float> logits;
-  float loss = 0;
+  float loss = 0;             // the training objective (keyframes weighted)
   std::vector<float> hidden;  // positions x n_embd: Hugging Face hidden_states[layer]
 };
 

@@ -101,6 +101,8 @@ int finish(const ImitationRunOptions& o, Clock::time_point start) {
       {"epochs", o.epochs},
       {"on_policy_epochs", o.on_policy_epochs > 0 ? o.on_policy_epochs : o.epochs},
       {"expert_takeover", o.expert_takeover},
+      {"expert_tolerance", o.expert_tolerance},
+      {"keyframe_weight", o.keyframe_weight},
       {"lr", o.learning_rate},
       {"lr_schedule", o.cosine_decay ? "cosine" : "constant"},
       {"warmup_steps", o.warmup_steps},
@@ -123,6 +125,9 @@ int run_imitation(const ImitationRunOptions& o) {
         ">= 1");
   if (o.accumulate < 1 || o.warmup_steps < 0)
     throw Error("train-backbone: --accumulate must be >= 1 and --warmup-steps >= 0");
+  if (!(o.expert_tolerance >= 0.5 && o.expert_tolerance <= 3.0))
+    throw Error("train-backbone: --expert-tolerance " + std::to_string(o.expert_tolerance) +
+                ", expected 0.5..3 turns (below half a turn the expert would turn back and forth)");
   if (!(o.expert_takeover >= 0.0 && o.expert_takeover <= 1.0))
     throw Error("train-backbone: --expert-takeover " + std::to_string(o.expert_takeover) +
                 ", expected a probability in 0..1");
@@ -149,6 +154,7 @@ int run_imitation(const ImitationRunOptions& o) {
   topt.seed = o.seed;
   topt.threads = o.threads;
   topt.candidates = builder.candidate_tokens();
+  topt.keyframe_weight = o.keyframe_weight;
   auto trainer = BackboneTrainer::create(o.init_llm, topt);
   if (resume.round > 0 || resume.epochs_done > 0) trainer->load_checkpoint(checkpoint_path);
 
@@ -158,12 +164,14 @@ int run_imitation(const ImitationRunOptions& o) {
   rollout.agent_name = "train";
   const auto train_set = eval::read_episodes(o.episodes_path).episodes;
 
+  ExpertOptions expert;
+  expert.follower.tolerance_turns = o.expert_tolerance;
   // Held-out expert windows: the loss curve's validation column.
   std::vector<TrainingSequence> held_out;
   if (!o.val_path.empty()) {
     auto val = eval::read_episodes(o.val_path).episodes;
     val.resize(std::min<size_t>(val.size(), 50));
-    collect_windows(val, *vision, nullptr, {}, builder, rollout, "held-out expert windows",
+    collect_windows(val, *vision, nullptr, expert, builder, rollout, "held-out expert windows",
                     o.progress, &held_out);
   }
 
@@ -180,10 +188,13 @@ int run_imitation(const ImitationRunOptions& o) {
     }
     eval::EvalOptions round_rollout = rollout;
     if (round > 0) round_rollout.max_steps = o.rollout_steps;  // the expert ends by itself
-    ExpertTakeover takeover;
-    if (round > 0) takeover = {o.expert_takeover, o.seed + static_cast<uint64_t>(round)};
+    ExpertOptions round_expert = expert;
+    if (round > 0) {
+      round_expert.takeover = o.expert_takeover;
+      round_expert.seed = o.seed + static_cast<uint64_t>(round);
+    }
     const auto collected = collect_windows(
-        episodes, *vision, student.get(), takeover, builder, round_rollout,
+        episodes, *vision, student.get(), round_expert, builder, round_rollout,
         "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress, &data);
     if (round < resume.round) continue;
     if (round > resume.round || resume.epochs_done == 0)
@@ -217,6 +228,7 @@ int run_imitation(const ImitationRunOptions& o) {
         const auto v = trainer->evaluate(held_out);
         line["val_loss"] = v.mean_loss;
         line["val_accuracy"] = v.accuracy;
+        line["val_keyframe_accuracy"] = v.keyframe_accuracy;
       }
       trainer->save_checkpoint(checkpoint_path);
       write_progress(state_path, {round, epoch + 1});

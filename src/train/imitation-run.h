@@ -29,8 +29,12 @@ struct ImitationRunOptions {
   int epochs = 2;                // of round 0
   int on_policy_epochs = 0;      // of each later round, over every round's windows; 0 = epochs
   // On-policy rounds: the probability that the expert takes over at each window boundary, for
-  // the rest of the episode (DAgger's policy mixture; see ExpertTakeover).
+  // the rest of the episode (DAgger's policy mixture; see ExpertOptions).
   double expert_takeover = 0.0;
+  // The expert's heading tolerance in turns (sim::FollowerConfig::tolerance_turns), for every
+  // label and expert step of the run, the held-out windows included.
+  double expert_tolerance = 0.5;
+  int keyframe_weight = 1;      // TrainerOptions::keyframe_weight
   float learning_rate = 1e-3f;  // the peak, per round
   bool cosine_decay = false;    // per round: down to a tenth of the peak at its last step
   int warmup_steps = 0;         // per round: linear warm-up

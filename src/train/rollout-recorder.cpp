@@ -8,21 +8,21 @@
 namespace edgevln::train {
 
 RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
-                                 const DriverOptions& options, const ExpertTakeover& takeover)
+                                 const DriverOptions& options, const ExpertOptions& expert)
     : vision_(vision),
       student_(student),
       chunk_actions_(options.max_chunk_actions),
-      takeover_(takeover),
+      expert_options_(expert),
       schedule_{options.window_steps, options.memory_frames,
                 options.constrain_to_actions ? options.max_chunk_actions : 0},
       prune_(options.prune),
       grid_(prune::token_grid(vision.tokens_per_frame())),
-      expert_(eval::make_expert_agent()) {
+      expert_(eval::make_expert_agent(expert.follower)) {
   if (options.max_chunk_actions < 1)
     throw Error("train: max_chunk_actions " + std::to_string(options.max_chunk_actions) +
                 ", expected >= 1");
-  if (!(takeover.probability >= 0.0 && takeover.probability <= 1.0))
-    throw Error("train: expert takeover probability " + std::to_string(takeover.probability) +
+  if (!(expert.takeover >= 0.0 && expert.takeover <= 1.0))
+    throw Error("train: expert takeover probability " + std::to_string(expert.takeover) +
                 ", expected 0..1");
 }
 
@@ -32,14 +32,16 @@ void RolloutRecorder::reset(const eval::EpisodeContext& context) {
   episode_ = {};
   episode_.episode_id = context.episode.episode_id;
   episode_.instruction = context.episode.instruction_text;
-  draws_ = takeover_.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(episode_.episode_id));
+  draws_ =
+      expert_options_.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(episode_.episode_id));
 }
 
 bool RolloutRecorder::expert_acts(int step) {
   if (!student_ || episode_.takeover_step >= 0) return true;
-  if (step == 0 || step % schedule_.window_steps != 0 || takeover_.probability <= 0.0) return false;
+  if (step == 0 || step % schedule_.window_steps != 0 || expert_options_.takeover <= 0.0)
+    return false;
   const double u = static_cast<double>(splitmix64(&draws_) >> 11) * 0x1.0p-53;
-  if (u >= takeover_.probability) return false;
+  if (u >= expert_options_.takeover) return false;
   episode_.takeover_step = step;
   return true;
 }

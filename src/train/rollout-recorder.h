@@ -15,6 +15,7 @@
 #include "driver/memory-schedule.h"
 #include "eval/agent.h"
 #include "prune/cell-geometry.h"
+#include "sim/shortest-path-follower.h"
 
 namespace edgevln::train {
 
@@ -37,14 +38,15 @@ struct RecordedEpisode {
   int takeover_step = -1;  // where the expert took over from the driver; -1: it did not
 };
 
-// DAgger's mixture of policies, at window granularity: at each window boundary after the first
-// window the expert takes over from the driver, for the rest of the episode, with this
-// probability. A window's context is rebuilt from the memory frames alone, so the expert's
-// windows are consistent contexts, and they reach the goal (STOP labels) from the states the
-// driver led to. Draws are seeded by (seed, episode id).
-struct ExpertTakeover {
-  double probability = 0.0;
+struct ExpertOptions {
+  // DAgger's mixture of policies, at window granularity: at each window boundary after the
+  // first window the expert takes over from the driver, for the rest of the episode, with this
+  // probability. A window's context is rebuilt from the memory frames alone, so the expert's
+  // windows are consistent contexts, and they reach the goal (STOP labels) from the states the
+  // driver led to. Draws are seeded by (seed, episode id).
+  double takeover = 0.0;
   uint64_t seed = 0;
+  sim::FollowerConfig follower;  // how the expert steers, for its labels and its own steps
 };
 
 class RolloutRecorder final : public eval::Agent {
@@ -53,7 +55,7 @@ class RolloutRecorder final : public eval::Agent {
   // driver acts and is reset per episode. `options` are the driver's: which frames it encodes
   // (window, memory, longest chunk) and how it prunes.
   RolloutRecorder(VisionEncoder& vision, Driver* student, const DriverOptions& options,
-                  const ExpertTakeover& takeover = {});
+                  const ExpertOptions& expert = {});
 
   void reset(const eval::EpisodeContext& context) override;
   Action act(const Observation& observation) override;
@@ -67,7 +69,7 @@ class RolloutRecorder final : public eval::Agent {
   VisionEncoder& vision_;
   Driver* student_;
   int chunk_actions_;
-  ExpertTakeover takeover_;
+  ExpertOptions expert_options_;
   uint64_t draws_ = 0;  // this episode's takeover random state
   WindowSchedule schedule_;
   PruneOptions prune_;

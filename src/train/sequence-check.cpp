@@ -49,6 +49,13 @@ void check_sequence(const TrainingSequence& s, const LlmConfig& config,
                   (candidates.empty() ? "a token id below " + std::to_string(n_vocab)
                                       : std::string("one of the candidate tokens")));
   }
+  if (!s.keyframes.empty() && s.keyframes.size() != s.labels.size())
+    throw Error(where + ": " + std::to_string(s.keyframes.size()) + " keyframe marks for " +
+                std::to_string(s.labels.size()) + " labels, expected as many or none");
+  for (size_t i = 0; i < s.keyframes.size(); ++i)
+    if (s.keyframes[i] > 1)
+      throw Error(where + ": keyframes[" + std::to_string(i) + "] is " +
+                  std::to_string(s.keyframes[i]) + ", expected 0 or 1");
 }
 
 }  // namespace edgevln::train

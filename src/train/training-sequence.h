@@ -16,6 +16,11 @@ struct TrainingSequence {
   // expert wants next). Positions are increasing.
   std::vector<int> label_positions;
   std::vector<int32_t> labels;
+  // Per label, 1 where it is a keyframe: an action label that repeating the window's previous
+  // action would miss (or the window's first action, with none to repeat). Empty = none marked.
+  // Behaviour cloning with action history learns to copy its own answers; keyframes are where
+  // that fails and the instruction or the frames must decide (TrainerOptions::keyframe_weight).
+  std::vector<uint8_t> keyframes;
 };
 
 }  // namespace edgevln::train

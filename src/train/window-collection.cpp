@@ -5,11 +5,11 @@
 namespace edgevln::train {
 
 CollectionStats collect_windows(const std::vector<eval::Episode>& episodes, VisionEncoder& vision,
-                                Driver* student, const ExpertTakeover& takeover,
+                                Driver* student, const ExpertOptions& expert,
                                 const WindowSequenceBuilder& builder,
                                 const eval::EvalOptions& rollout, const std::string& label,
                                 bool progress, std::vector<TrainingSequence>* out) {
-  RolloutRecorder recorder(vision, student, builder.options(), takeover);
+  RolloutRecorder recorder(vision, student, builder.options(), expert);
   CollectionStats stats;
   eval::ProgressBar bar(static_cast<int>(episodes.size()), 0, progress, label);
   for (const auto& episode : episodes) {

@@ -26,7 +26,7 @@ struct CollectionStats {
 // `student` null: the expert drives. Appends the sequences to `out`; `label` names the
 // progress bar, shown when `progress`.
 CollectionStats collect_windows(const std::vector<eval::Episode>& episodes, VisionEncoder& vision,
-                                Driver* student, const ExpertTakeover& takeover,
+                                Driver* student, const ExpertOptions& expert,
                                 const WindowSequenceBuilder& builder,
                                 const eval::EvalOptions& rollout, const std::string& label,
                                 bool progress, std::vector<TrainingSequence>* out);

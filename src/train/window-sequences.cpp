@@ -11,9 +11,10 @@ void append_tokens(TrainingSequence& seq, const std::vector<int32_t>& tokens) {
   seq.tokens.insert(seq.tokens.end(), tokens.begin(), tokens.end());
 }
 
-void label_next(TrainingSequence& seq, int32_t token) {
+void label_next(TrainingSequence& seq, int32_t token, bool keyframe) {
   seq.label_positions.push_back(static_cast<int>(seq.tokens.size()) - 1);
   seq.labels.push_back(token);
+  seq.keyframes.push_back(keyframe ? 1 : 0);
 }
 
 const std::vector<float>& embedding_at(const RecordedEpisode& episode, int step) {
@@ -50,6 +51,7 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
   const auto& steps = episode.steps;
   std::vector<TrainingSequence> windows;
   bool open = false, pending_end = false;
+  int32_t previous_action = -1;  // the last action token in the open window's context
   auto add_segments = [&](const std::vector<Segment>& segments) {
     TrainingSequence& seq = windows.back();
     if (pending_end) seq.tokens.push_back(decoder_.end_token());
@@ -87,6 +89,7 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
       }
       windows.emplace_back();
       pending_end = false;
+      previous_action = -1;
       add_segments(window_first_turn(episode.instruction, t > 0, memory, embedding_at(episode, t),
                                      false, phrase));
       open = true;
@@ -98,11 +101,15 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
     const auto chunk = decoder_.chunk_tokens(step.chunk);
     for (size_t j = 0; j < chunk.size(); ++j) {
       const size_t at = static_cast<size_t>(t) + j;
-      if (at < steps.size()) label_next(seq, action_token(steps[at].expert));
+      if (at < steps.size()) {
+        const int32_t wanted = action_token(steps[at].expert);
+        label_next(seq, wanted, wanted != previous_action);
+      }
       seq.tokens.push_back(chunk[j]);
+      previous_action = chunk[j];
     }
     if (static_cast<size_t>(t) + chunk.size() <= steps.size())
-      label_next(seq, decoder_.end_token());
+      label_next(seq, decoder_.end_token(), false);
     pending_end = true;
   }
   return windows;

@@ -1,6 +1,7 @@
 // Turns a recorded episode into training sequences: one per window, the tokens and image rows
 // the driver puts in the LLM context for that window (its own prompt code, memory schedule and
-// voxel pruning), with the expert's action as the label before every answer token it covers.
+// voxel pruning), with the expert's action as the label before every answer token it covers,
+// and the labels that differ from the window's previous action marked as keyframes.
 #pragma once
 
 #include <edgevln/edgevln.h>

@@ -118,6 +118,32 @@ TEST_F(Episodes, ExpertSolvesNearlyAll) {
   EXPECT_GT(s.ndtw, 0.9);
 }
 
+// Half a turn of tolerance zigzags along straight legs (a single ← or → between ↑s); three
+// quarters of a turn steers straighter and still arrives.
+TEST_F(Episodes, AMoreTolerantExpertZigzagsLessAndStillArrives) {
+  auto single_turns = [](const std::string& results) {
+    int count = 0;
+    for (const EpisodeResult& r : read_results_file(results, false))
+      for (size_t i = 1; i + 1 < r.actions.size(); ++i)
+        count += r.actions[i] >= 2 && r.actions[i - 1] == 1 && r.actions[i + 1] == 1;
+    return count;
+  };
+  const std::string close_dir = scratch_dir("expert-half-turn");
+  const EvalSummary close = run_eval(options(close_dir), [] { return make_expert_agent(); });
+  sim::FollowerConfig straighter;
+  straighter.tolerance_turns = 0.75;
+  const std::string straight_dir = scratch_dir("expert-three-quarters");
+  const EvalSummary straight =
+      run_eval(options(straight_dir), [&] { return make_expert_agent(straighter); });
+  EXPECT_GE(straight.success, 0.9);
+  EXPECT_GT(straight.spl, 0.85);
+  const int zigzags = single_turns(close_dir + "/results.jsonl");
+  const int fewer = single_turns(straight_dir + "/results.jsonl");
+  std::printf("single turns between forward steps: %d at half a turn, %d at three quarters\n",
+              zigzags, fewer);
+  EXPECT_LT(fewer * 2, zigzags);
+}
+
 TEST_F(Episodes, RandomAndForwardRarelySucceed) {
   const EvalSummary r =
       run_eval(options(scratch_dir("random")), baseline_agent_factory("random", 1));

@@ -51,6 +51,8 @@ train::ImitationRunOptions small_run(const RunFiles& f, const std::string& out) 
   o.rounds = 2;
   o.epochs = 1;
   o.expert_takeover = 0.5;
+  o.keyframe_weight = 3;
+  o.expert_tolerance = 0.75;
   o.cosine_decay = true;
   o.warmup_steps = 1;
   o.threads = 1;
@@ -80,6 +82,7 @@ TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
   const auto after_first = lines(out + "/curve.jsonl");
   ASSERT_EQ(after_first.size(), 3u);  // collect, epoch, closed-loop evaluation
   EXPECT_NE(after_first[0].find("\"success_rate\":1.0"), std::string::npos) << after_first[0];
+  EXPECT_NE(after_first[1].find("\"val_keyframe_accuracy\""), std::string::npos) << after_first[1];
 
   ASSERT_EQ(train::run_imitation(small_run(f, out)), 0);
   const auto after_second = lines(out + "/curve.jsonl");
@@ -91,6 +94,9 @@ TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
                            "round-0/llm.gguf", "round-1/llm.gguf", "round-1/val/results.jsonl"})
     EXPECT_TRUE(fs::exists(out + "/" + name)) << name;
   EXPECT_EQ(read_file(out + "/llm.gguf"), read_file(out + "/round-1/llm.gguf"));
+  const std::string recipe = read_file(out + "/recipe.json");
+  EXPECT_NE(recipe.find("\"keyframe_weight\": 3"), std::string::npos) << recipe;
+  EXPECT_NE(recipe.find("\"expert_tolerance\": 0.75"), std::string::npos) << recipe;
 
   // A finished run asked again does nothing new.
   const std::string model = read_file(out + "/llm.gguf");
@@ -118,4 +124,12 @@ TEST(ImitationRun, BadInputNamesTheProblem) {
   o.expert_takeover = 0;
   o.warmup_steps = -1;
   EXPECT_THROW(train::run_imitation(o), Error);
+  o.warmup_steps = 0;
+  o.expert_tolerance = 0.25;
+  try {
+    train::run_imitation(o);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--expert-tolerance"), std::string::npos) << e.what();
+  }
 }

@@ -127,6 +127,92 @@ TEST(BackboneTrainer, ResumingFromACheckpointIsBitIdentical) {
                Error);
 }
 
+// The trainer can learn what only the image rows tell: the same text, and image rows that lean
+// one way or the other, decide between two answers; fresh sequences are then answered right.
+TEST(BackboneTrainer, LearnsAnAnswerThatOnlyTheImageDecides) {
+  const int n_embd = 64;
+  std::vector<float> direction(n_embd);
+  uint64_t state = 77;
+  auto uniform = [&] { return static_cast<float>(splitmix64(&state) >> 11) * 0x1.0p-53f * 2 - 1; };
+  for (float& d : direction) d = uniform();
+  auto sequence = [&](bool leans_left) {
+    train::TrainingSequence s;
+    s.tokens = {151644, 1000, 2000, 3000, 4000, 5000};
+    for (int r = 0; r < 4; ++r) {
+      s.tokens.push_back(-1);
+      for (int k = 0; k < n_embd; ++k)
+        s.image_rows.push_back(0.5f * (leans_left ? -1.0f : 1.0f) * direction[k] +
+                               0.5f * uniform());
+    }
+    s.tokens.insert(s.tokens.end(), {151645, 151644, 77091, 198});
+    s.label_positions = {static_cast<int>(s.tokens.size()) - 1};
+    s.labels = {leans_left ? test::kAnswerTokens[1] : test::kAnswerTokens[0]};
+    return s;
+  };
+  std::vector<train::TrainingSequence> train_set, fresh;
+  for (int i = 0; i < 32; ++i) train_set.push_back(sequence(i % 2 == 0));
+  for (int i = 0; i < 32; ++i) fresh.push_back(sequence(i % 3 == 0));
+  auto options = answer_options();
+  options.optimizer.learning_rate = 3e-3f;
+  auto trainer = train::BackboneTrainer::create(test::micro_backbone().llm_path, options);
+  const auto before = trainer->evaluate(fresh);
+  for (int e = 0; e < 10; ++e) trainer->train_epoch(train_set);
+  const auto after = trainer->evaluate(fresh);
+  std::printf("fresh sequences: accuracy %.2f -> %.2f, loss %.3f -> %.3f\n", before.accuracy,
+              after.accuracy, before.mean_loss, after.mean_loss);
+  EXPECT_EQ(after.accuracy, 1.0);
+}
+
+// The weighted objective, from two unweighted trainers' numbers: each keyframe label counts K
+// times in the loss and in the gradient, and statistics stay per label.
+TEST(BackboneTrainer, AKeyframeLabelCountsKeyframeWeightTimes) {
+  const int weight = 3;
+  const std::string init = test::micro_backbone().llm_path;
+  auto plain = train::BackboneTrainer::create(init, answer_options());
+  auto weighted_options = answer_options();
+  weighted_options.keyframe_weight = weight;
+  auto weighted = train::BackboneTrainer::create(init, weighted_options);
+
+  auto sequence = test::synthetic_sequence(7, 2, 6, 4, 64);
+  sequence.keyframes.assign(sequence.labels.size(), 0);
+  train::TrainingSequence keys = sequence;  // the keyframe labels alone
+  keys.label_positions.clear();
+  keys.labels.clear();
+  keys.keyframes.clear();
+  for (size_t i : {0u, 3u, 6u}) {
+    sequence.keyframes[i] = 1;
+    keys.label_positions.push_back(sequence.label_positions[i]);
+    keys.labels.push_back(sequence.labels[i]);
+  }
+  const double n = double(sequence.labels.size()), k = double(keys.labels.size());
+  const double total = n + (weight - 1) * k;
+
+  const auto all = plain->forward(sequence);
+  const auto only_keys = plain->forward(keys);
+  EXPECT_NEAR(weighted->forward(sequence).loss,
+              (n * all.loss + (weight - 1) * k * only_keys.loss) / total, 1e-5);
+  EXPECT_EQ(weighted->forward(sequence).logits, all.logits);  // one row per label
+  const auto plain_stats = plain->evaluate({sequence});
+  const auto weighted_stats = weighted->evaluate({sequence});
+  EXPECT_NEAR(weighted_stats.mean_loss, plain_stats.mean_loss, 1e-6);
+  EXPECT_NEAR(weighted_stats.mean_loss, all.loss, 1e-5);
+  EXPECT_EQ(weighted_stats.labels, static_cast<int64_t>(n));
+  EXPECT_EQ(weighted_stats.keyframe_labels, 3);
+
+  std::vector<int64_t> indices;
+  for (int64_t i = 0; i < 64 * 64; i += 97) indices.push_back(i);
+  for (const char* tensor : {"blk.0.attn_q.weight", "blk.1.ffn_down.weight"}) {
+    const auto g_all = plain->gradient(sequence, tensor, indices);
+    const auto g_keys = plain->gradient(keys, tensor, indices);
+    const auto g_weighted = weighted->gradient(sequence, tensor, indices);
+    for (size_t j = 0; j < indices.size(); ++j) {
+      const double expected = (n * g_all[j] + (weight - 1) * k * g_keys[j]) / total;
+      EXPECT_NEAR(g_weighted[j], expected, 1e-4 * std::fabs(expected) + 1e-7)
+          << tensor << "[" << indices[j] << "]";
+    }
+  }
+}
+
 TEST(LearningRateSchedule, WarmsUpLinearlyThenFollowsAHalfCosine) {
   train::LearningRateSchedule s;
   EXPECT_EQ(s.factor(1), 1.0f);  // constant by default
@@ -171,6 +257,13 @@ TEST(BackboneTrainer, BadInputGivesClearErrors) {
   expect_error([&] { trainer->forward(wrong_label); }, "candidate");
   expect_error([&] { trainer->load_checkpoint(test::micro_backbone().llm_path); },
                "edgevln.checkpoint.kind");
+  auto odd_keyframes = test::synthetic_sequence(1, 1, 4, 2, 64);
+  odd_keyframes.keyframes = {1, 0};
+  expect_error([&] { trainer->evaluate({odd_keyframes}); }, "keyframe marks");
+  auto no_weight = answer_options();
+  no_weight.keyframe_weight = 0;
+  expect_error([&] { train::BackboneTrainer::create(test::micro_backbone().llm_path, no_weight); },
+               "keyframe weight");
   auto bad_candidates = answer_options();
   bad_candidates.candidates.push_back(152064);
   expect_error(

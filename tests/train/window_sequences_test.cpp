@@ -4,6 +4,8 @@
 #include <edgevln/edgevln.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "eval/episode-generator.h"
 #include "eval/evaluator.h"
 #include "test-support.h"
@@ -176,6 +178,30 @@ TEST(WindowSequences, ExpertRolloutTeachesItsOwnChunks) {
     }
   EXPECT_EQ(labels, recorded.steps.size() + recorded.steps.size() / 4);
   EXPECT_EQ(seqs.back().labels.back(), builder.action_token(Action::Stop));
+
+  // Keyframes, read off the tokens alone: an action label that differs from the last answer
+  // token before it in the window, or that has none before it (the first turn's prompt names
+  // the actions, so answers start after the first label's position).
+  auto actions = builder.candidate_tokens();
+  actions.pop_back();  // <|im_end|>
+  auto is_action = [&](int32_t t) {
+    return std::find(actions.begin(), actions.end(), t) != actions.end();
+  };
+  size_t keyframes = 0;
+  for (const auto& seq : seqs) {
+    ASSERT_EQ(seq.keyframes.size(), seq.labels.size());
+    for (size_t i = 0; i < seq.labels.size(); ++i) {
+      int32_t before = -1;
+      for (int p = seq.label_positions[i]; p > seq.label_positions[0] && before < 0; --p)
+        if (is_action(seq.tokens[static_cast<size_t>(p)]))
+          before = seq.tokens[static_cast<size_t>(p)];
+      const bool expected = is_action(seq.labels[i]) && seq.labels[i] != before;
+      EXPECT_EQ(seq.keyframes[i] == 1, expected) << "label " << i;
+      keyframes += seq.keyframes[i];
+    }
+  }
+  EXPECT_GT(keyframes, seqs.size());  // more than the windows' first actions: the route turns
+  EXPECT_LT(keyframes * 2, labels);
 }
 
 TEST(WindowSequences, TheExpertTakesOverAtAWindowBoundaryAndReachesTheGoal) {
