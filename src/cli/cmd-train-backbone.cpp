@@ -41,7 +41,7 @@ void add_train_backbone_command(CLI::App& app) {
   cmd->add_option("--keyframe-weight", o->keyframe_weight,
                   "how many times a keyframe label (one that repeating the previous action "
                   "would miss) counts in the loss")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(1, 100))
       ->capture_default_str();
   cmd->add_option("--lr", o->learning_rate, "AdamW peak learning rate")->capture_default_str();
   cmd->add_option("--lr-schedule", *schedule,

@@ -82,7 +82,7 @@ class GgmlBackboneTrainer final : public BackboneTrainer {
   // One forward (and with `backward`, the gradient accumulated into the optimizer state).
   PassResult run(const TrainingSequence& s, const std::string& where, bool backward, int tap_layer,
                  ForwardResult* out);
-  void fill_inputs(const SequenceGraph& g, const TrainingSequence& s, const LabelRows& rows);
+  void fill_inputs(const SequenceGraph& g, const TrainingSequence& s, const LabelRows& label);
   void accumulate(const SequenceGraph& g, const TrainingSequence& s);
   std::vector<size_t> epoch_order(size_t count) const;
 
@@ -110,9 +110,9 @@ GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
     if (std::count(options_.candidates.begin(), options_.candidates.end(), t) > 1)
       throw Error("trainer: candidate token " + std::to_string(t) + " is listed twice");
   }
-  if (options_.keyframe_weight < 1)
+  if (options_.keyframe_weight < 1 || options_.keyframe_weight > 100)
     throw Error("trainer: keyframe weight is " + std::to_string(options_.keyframe_weight) +
-                ", expected >= 1 (how many times a keyframe label counts)");
+                ", expected 1..100 (how many times a keyframe label counts)");
   if (options_.accumulation < 1)
     throw Error("trainer: accumulation is " + std::to_string(options_.accumulation) +
                 ", expected >= 1 sequence per optimizer step");
