@@ -1,22 +1,37 @@
-// How much does one frame tell about the expert's next action? From the expert windows of
-// N_TRAIN train episodes, every chunk's first action becomes a short sequence: the image rows of
-// the frame the driver had just given (its latest frame) and the text after it up to the answer
-// header, exactly as in the window, labelled with the expert's action. A fresh copy of INIT_LLM
-// is trained on those for EPOCHS epochs and scored on the same kind of sequences from the first
-// N_VAL episodes of VAL_EPISODES; the same again with every image row zeroed (the action prior
-// alone). The gap is what a frame, through this tower and this LLM, can tell; the window-trained
-// models' image ablation (bench-image-ablation) shows how much of it they use.
+// How much does one frame tell, through this tower and this LLM? Every sequence is one frame's
+// image rows and the text that follows the latest frame in a window, up to the answer header,
+// labelled with one action token. A fresh copy of INIT_LLM is trained on those from N_TRAIN
+// train episodes for EPOCHS epochs and scored on the same kind of sequences from the first N_VAL
+// episodes of VAL_EPISODES; then the same again with every image row zeroed (the label prior
+// alone). The gap is what a frame can tell about the label.
+// LABEL `expert`: every chunk opening of the expert's windows, with its latest frame and the
+//   expert's action. Its next action also depends on the route, which no frame shows.
+// LABEL `free-space[:METRES]`: 16 seeded random poses per episode in its house, labelled by the
+//   depth the frame was rendered with: FORWARD when no obstacle (a pixel of the lower half of
+//   the central third that is not the floor) is nearer than METRES (default 2.5), else the
+//   turn towards the half with more depth. Only the frame decides it, so it tests whether the
+//   tokens show walls and furniture at all. (At 4:3 and 79 degrees the camera sees the floor
+//   only beyond 2.0 m, so below that a wall fills the lower half whatever its distance.)
+// Before the LLM, a linear reader: ridge regressions of the one-hot label on a frame's image
+// rows, scored by their argmax on the held-out frames; what it reads, the tokens hold linearly.
+// EPOCHS 0 runs the linear reader alone.
 // Usage: bench-frame-probe INIT_LLM VISION TRAIN_EPISODES VAL_EPISODES [N_TRAIN=300]
-//        [N_VAL=50] [EPOCHS=3] [TOLERANCE=0.5]
+//        [N_VAL=50] [EPOCHS=3] [TOLERANCE=0.5] [LABEL=expert|free-space[:METRES]]
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
 
 #include "eval/episode-io.h"
+#include "sim/camera.h"
+#include "sim/random-poses.h"
+#include "sim/random.h"
+#include "sim/scene.h"
+#include "sim/shortest-path-follower.h"
 #include "train/backbone-trainer.h"
 #include "train/reference-model.h"
 #include "train/window-collection.h"
@@ -54,6 +69,132 @@ std::vector<train::TrainingSequence> latest_frame_sequences(
   return out;
 }
 
+constexpr int kPosesPerEpisode = 16;
+
+// The free-space label of a depth image (see the header comment).
+Action free_space_action(const DepthImage& depth, const sim::CameraConfig& camera,
+                         double free_ahead_m) {
+  const int w = depth.width, h = depth.height;
+  const Intrinsics k = sim::camera_intrinsics(camera);
+  // The floor's depth at row v (below the horizon): the camera height over the ray's slope.
+  auto floor_depth = [&](int v) { return camera.height_m * k.fy / (v + 0.5 - k.cy); };
+  double nearest_ahead = 1e9;
+  double left = 0, right = 0;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const float d =
+          depth.metres[static_cast<size_t>(v) * static_cast<size_t>(w) + static_cast<size_t>(u)];
+      if (v >= h / 2 && u >= w / 3 && u < w - w / 3 && d < floor_depth(v) - 0.05)
+        nearest_ahead = std::min(nearest_ahead, double(d));
+      (u < w / 2 ? left : right) += d;
+    }
+  if (nearest_ahead >= free_ahead_m) return Action::Forward;
+  return left > right ? Action::TurnLeft : Action::TurnRight;
+}
+
+// kPosesPerEpisode random free poses in each episode's house, each frame followed by
+// `text_after_frame` and labelled with its free-space action.
+std::vector<train::TrainingSequence> free_space_sequences(
+    const std::vector<eval::Episode>& episodes, VisionEncoder& vision,
+    const train::WindowSequenceBuilder& builder, const std::vector<int32_t>& text_after_frame,
+    const sim::CameraConfig& camera, double free_ahead_m, uint64_t seed) {
+  std::vector<train::TrainingSequence> out;
+  for (size_t e = 0; e < episodes.size(); ++e) {
+    const auto scene = sim::load_scene(episodes[e].scene_id);
+    for (const sim::AgentState& state :
+         sim::random_free_poses(*scene, kPosesPerEpisode, sim::derive_seed(seed, e))) {
+      Image rgb;
+      DepthImage depth;
+      scene->renderer.render(state, camera, &rgb, &depth);
+      train::TrainingSequence s;
+      s.image_rows = vision.encode(rgb);
+      s.tokens.assign(static_cast<size_t>(vision.tokens_per_frame()), -1);
+      s.tokens.insert(s.tokens.end(), text_after_frame.begin(), text_after_frame.end());
+      s.label_positions = {static_cast<int>(s.tokens.size()) - 1};
+      s.labels = {builder.action_token(free_space_action(depth, camera, free_ahead_m))};
+      out.push_back(std::move(s));
+    }
+  }
+  return out;
+}
+
+// Solves A x = b in place for a symmetric positive definite A (n x n, row-major), several
+// right-hand sides (b is n x m), by Cholesky.
+void cholesky_solve(std::vector<double>& a, std::vector<double>& b, size_t n, size_t m) {
+  for (size_t j = 0; j < n; ++j) {
+    double d = a[j * n + j];
+    for (size_t k = 0; k < j; ++k) d -= a[j * n + k] * a[j * n + k];
+    if (!(d > 0)) throw Error("linear reader: the Gram matrix is not positive definite");
+    const double l = std::sqrt(d);
+    a[j * n + j] = l;
+    for (size_t i = j + 1; i < n; ++i) {
+      double v = a[i * n + j];
+      for (size_t k = 0; k < j; ++k) v -= a[i * n + k] * a[j * n + k];
+      a[i * n + j] = v / l;
+    }
+  }
+  for (size_t c = 0; c < m; ++c) {
+    for (size_t i = 0; i < n; ++i) {  // L y = b
+      double v = b[i * m + c];
+      for (size_t k = 0; k < i; ++k) v -= a[i * n + k] * b[k * m + c];
+      b[i * m + c] = v / a[i * n + i];
+    }
+    for (size_t i = n; i-- > 0;) {  // L^T x = y
+      double v = b[i * m + c];
+      for (size_t k = i + 1; k < n; ++k) v -= a[k * n + i] * b[k * m + c];
+      b[i * m + c] = v / a[i * n + i];
+    }
+  }
+}
+
+// The linear reader (see the header comment): for each relative ridge strength, the held-out
+// accuracy of argmax over one-vs-rest regressions on [image rows, 1].
+void print_linear_reader(const std::vector<train::TrainingSequence>& train_set,
+                         const std::vector<train::TrainingSequence>& val_set,
+                         const std::vector<int32_t>& classes) {
+  const size_t n = train_set.front().image_rows.size() + 1, m = classes.size();
+  auto features = [&](const train::TrainingSequence& s, std::vector<double>* x) {
+    x->assign(s.image_rows.begin(), s.image_rows.end());
+    x->push_back(1.0);
+  };
+  auto class_of = [&](int32_t token) {
+    return static_cast<size_t>(std::find(classes.begin(), classes.end(), token) - classes.begin());
+  };
+  std::vector<double> gram(n * n, 0.0), rhs(n * m, 0.0), x;
+  for (const auto& s : train_set) {
+    features(s, &x);
+    const size_t c = class_of(s.labels[0]);
+    for (size_t i = 0; i < n; ++i) {
+      double* row = &gram[i * n];
+      const double xi = x[i];
+      for (size_t j = 0; j <= i; ++j) row[j] += xi * x[j];
+      if (c < m) rhs[i * m + c] += xi;
+    }
+  }
+  double mean_diagonal = 0;
+  for (size_t i = 0; i < n; ++i) mean_diagonal += gram[i * n + i] / double(n);
+  for (const double strength : {1e-2, 1e-1, 1.0}) {
+    std::vector<double> a = gram, w = rhs;
+    for (size_t i = 0; i < n; ++i) a[i * n + i] += strength * mean_diagonal;
+    cholesky_solve(a, w, n, m);
+    size_t right = 0;
+    for (const auto& s : val_set) {
+      features(s, &x);
+      size_t best = 0;
+      double best_score = -1e300;
+      for (size_t c = 0; c < m; ++c) {
+        double score = 0;
+        for (size_t i = 0; i < n; ++i) score += x[i] * w[i * m + c];
+        if (score > best_score) best_score = score, best = c;
+      }
+      right += classes[best] == s.labels[0];
+    }
+    std::printf("linear reader, ridge %.0e: held-out acc %.2f %%\n", strength,
+                100.0 * double(right) / double(val_set.size()));
+    std::fflush(stdout);
+  }
+}
+
 std::vector<train::TrainingSequence> blind(std::vector<train::TrainingSequence> set) {
   for (auto& s : set) std::fill(s.image_rows.begin(), s.image_rows.end(), 0.0f);
   return set;
@@ -65,7 +206,7 @@ int main(int argc, char** argv) {
   if (argc < 5) {
     std::fprintf(stderr,
                  "usage: %s INIT_LLM VISION TRAIN_EPISODES VAL_EPISODES [N_TRAIN=300] [N_VAL=50] "
-                 "[EPOCHS=3] [TOLERANCE=0.5]\n",
+                 "[EPOCHS=3] [TOLERANCE=0.5] [LABEL=expert|free-space[:METRES]]\n",
                  argv[0]);
     return 2;
   }
@@ -76,9 +217,20 @@ int main(int argc, char** argv) {
     const int epochs = argc > 7 ? std::atoi(argv[7]) : 3;
     train::ExpertOptions expert;
     expert.follower.tolerance_turns = argc > 8 ? std::atof(argv[8]) : 0.5;
-    if (n_train < 1 || n_val < 1 || epochs < 1) throw Error("N_TRAIN, N_VAL, EPOCHS must be >= 1");
-    if (!(expert.follower.tolerance_turns >= 0.5 && expert.follower.tolerance_turns <= 3.0))
-      throw Error(std::string("TOLERANCE is ") + argv[8] + ", expected 0.5..3 turns");
+    const std::string label = argc > 9 ? argv[9] : "expert";
+    if (n_train < 1 || n_val < 1 || epochs < 0)
+      throw Error("N_TRAIN and N_VAL must be >= 1, EPOCHS >= 0 (0: the linear reader only)");
+    const bool free_space = label.rfind("free-space", 0) == 0;
+    double free_ahead_m = 2.5;
+    if (free_space && label.size() > 10) {
+      char* end = nullptr;
+      free_ahead_m = label[10] == ':' ? std::strtod(label.c_str() + 11, &end) : 0.0;
+      if (end == nullptr || *end != '\0' || !(free_ahead_m > 0))
+        throw Error("LABEL is " + label + ", expected free-space:METRES with METRES > 0");
+    }
+    if (!free_space && label != "expert")
+      throw Error("LABEL is " + label + ", expected expert or free-space[:METRES]");
+    sim::check_tolerance_turns(expert.follower.tolerance_turns, "TOLERANCE");
 
     RuntimeOptions runtime;
     runtime.threads = 1;
@@ -89,26 +241,40 @@ int main(int argc, char** argv) {
     eval::EvalOptions rollout;
     rollout.camera = train::reference_camera();
     rollout.progress = false;
-    auto sequences_of = [&](const char* path, int count) {
+    auto sequences_of = [&](const char* path, int count, uint64_t seed) {
       auto episodes = eval::read_episodes(path).episodes;
       episodes.resize(std::min<size_t>(episodes.size(), static_cast<size_t>(count)));
+      // One expert episode gives the free-space probe its text; its poses need no rollout.
+      const std::vector<eval::Episode> rolled(episodes.begin(),
+                                              free_space ? episodes.begin() + 1 : episodes.end());
       std::vector<train::TrainingSequence> windows;
-      train::collect_windows(episodes, *vision, nullptr, expert, builder, rollout, path, true,
+      train::collect_windows(rolled, *vision, nullptr, expert, builder, rollout, path, true,
                              &windows);
-      return latest_frame_sequences(windows, builder.candidate_tokens().back(),
-                                    vision->tokens_per_frame(),
-                                    static_cast<size_t>(llm->embedding_dim()));
+      auto openings = latest_frame_sequences(windows, builder.candidate_tokens().back(),
+                                             vision->tokens_per_frame(),
+                                             static_cast<size_t>(llm->embedding_dim()));
+      if (!free_space) return openings;
+      if (openings.empty()) throw Error(std::string(path) + ": no chunk opening to take text from");
+      const auto& t = openings.front().tokens;
+      const std::vector<int32_t> text_after_frame(t.begin() + vision->tokens_per_frame(), t.end());
+      return free_space_sequences(episodes, *vision, builder, text_after_frame, rollout.camera,
+                                  free_ahead_m, seed);
     };
-    const auto train_set = sequences_of(argv[3], n_train);
-    const auto val_set = sequences_of(argv[4], n_val);
-    const int32_t forward = builder.action_token(Action::Forward);
-    const auto forwards = std::count_if(val_set.begin(), val_set.end(),
-                                        [&](const auto& s) { return s.labels[0] == forward; });
-    std::printf("%zu train and %zu held-out chunk openings; always forward: %.2f %%\n",
-                train_set.size(), val_set.size(),
-                100.0 * double(forwards) / double(val_set.size()));
+    const auto train_set = sequences_of(argv[3], n_train, 1);
+    const auto val_set = sequences_of(argv[4], n_val, 2);
+    for (const Action a : {Action::Forward, Action::TurnLeft, Action::TurnRight}) {
+      const int32_t token = builder.action_token(a);
+      const auto n = std::count_if(val_set.begin(), val_set.end(),
+                                   [&](const auto& s) { return s.labels[0] == token; });
+      std::printf("held-out label %s: %.2f %%\n", action_name(a),
+                  100.0 * double(n) / double(val_set.size()));
+    }
+    std::printf("%s labels: %zu train, %zu held-out\n", label.c_str(), train_set.size(),
+                val_set.size());
+    print_linear_reader(train_set, val_set, builder.candidate_tokens());
 
     for (const bool with_frames : {true, false}) {
+      if (epochs == 0) break;  // the linear reader alone
       train::TrainerOptions options;
       options.threads = 1;
       options.candidates = builder.candidate_tokens();

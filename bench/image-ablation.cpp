@@ -18,6 +18,7 @@
 #include "common/splitmix64.h"
 #include "eval/episode-io.h"
 #include "eval/evaluator.h"
+#include "sim/shortest-path-follower.h"
 #include "train/backbone-trainer.h"
 #include "train/reference-model.h"
 #include "train/window-collection.h"
@@ -48,8 +49,7 @@ int main(int argc, char** argv) {
     train::ExpertOptions expert;
     expert.follower.tolerance_turns = argc > 6 ? std::atof(argv[6]) : 0.5;
     if (count < 1 || threads < 1) throw Error("N and THREADS must be >= 1");
-    if (!(expert.follower.tolerance_turns >= 0.5 && expert.follower.tolerance_turns <= 3.0))
-      throw Error(std::string("TOLERANCE is ") + argv[6] + ", expected 0.5..3 turns");
+    sim::check_tolerance_turns(expert.follower.tolerance_turns, "TOLERANCE");
 
     RuntimeOptions runtime;
     runtime.threads = threads;

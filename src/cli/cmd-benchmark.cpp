@@ -55,7 +55,8 @@ void add_benchmark_commands(CLI::App& app) {
       v->add_option("--expert-tolerance", follower->tolerance_turns,
                     "--agent expert: turn when the target is more than this many turns off the "
                     "heading (train-backbone --expert-tolerance)")
-          ->check(CLI::Range(0.5, 3.0))
+          ->check(CLI::Range(sim::FollowerConfig::kMinToleranceTurns,
+                             sim::FollowerConfig::kMaxToleranceTurns))
           ->capture_default_str();
   v->add_flag("--maps", options->write_maps, "write a top-down map PNG per episode");
   add_camera_options(v, options->camera);
@@ -63,15 +64,9 @@ void add_benchmark_commands(CLI::App& app) {
     eval::parse_shard(*shard, &options->shard_index, &options->shard_count);
     if (tolerance->count() > 0 && options->agent_name != "expert")
       throw Error("--expert-tolerance applies to --agent expert only, not " + options->agent_name);
-    if (options->agent_name == "expert") {
-      const sim::FollowerConfig config = *follower;
-      g_exit_status =
-          eval::run_eval_command(*options, [config] { return eval::make_expert_agent(config); });
-      return;
-    }
     if (options->agent_name != "driver") {
       g_exit_status = eval::run_eval_command(
-          *options, eval::baseline_agent_factory(options->agent_name, options->seed));
+          *options, eval::baseline_agent_factory(options->agent_name, options->seed, *follower));
       return;
     }
     auto backbone = load_backbone(*model);

@@ -40,17 +40,21 @@ void add_synth_command(CLI::App& app) {
   auto tower = std::make_shared<std::string>("random");
   cmd->add_option("--vision-init", *tower,
                   "random: random tower and projector; structured: each token holds its image "
-                  "region's low spatial frequencies per colour channel (docs/training.md)")
-      ->check(CLI::IsMember({"random", "structured"}))
+                  "region's low spatial frequencies per colour channel; located: the same, each "
+                  "token's in its own slot of the row (docs/training.md)")
+      ->check(CLI::IsMember({"random", "structured", "located"}))
       ->capture_default_str();
   auto parts = std::make_shared<std::string>("llm,vision");
   cmd->add_option("--parts", *parts, "which files to write: llm, vision or llm,vision")
       ->capture_default_str();
   cmd->add_option("--out", opts->out_dir, "output directory")->required();
   cmd->callback([opts, ffn, weights, parts, tower, position_std] {
-    opts->structured_vision = *tower == "structured";
-    if (opts->structured_vision && position_std->count() > 0)
-      throw Error("--vision-position-std: the structured tower has no position embedding");
+    using VisionInit = SynthOptions::VisionInit;
+    opts->vision_init = *tower == "structured" ? VisionInit::Structured
+                        : *tower == "located"  ? VisionInit::Located
+                                               : VisionInit::Random;
+    if (opts->vision_init != VisionInit::Random && position_std->count() > 0)
+      throw Error("--vision-position-std: only the random tower has a random position embedding");
     opts->write_llm = parts->find("llm") != std::string::npos;
     opts->write_vision = parts->find("vision") != std::string::npos;
     if (!opts->write_llm && !opts->write_vision)

@@ -1,5 +1,6 @@
 // `edgevln train-backbone`: the reference model's recipe (src/train/imitation-run.h).
 #include "cli/commands.h"
+#include "sim/shortest-path-follower.h"
 #include "train/imitation-run.h"
 
 namespace edgevln::cli {
@@ -36,7 +37,8 @@ void add_train_backbone_command(CLI::App& app) {
   cmd->add_option("--expert-tolerance", o->expert_tolerance,
                   "the expert turns when its target is more than this many turns (15 degrees) "
                   "off its heading: 0.5 aims closest but zigzags, 1 goes straighter")
-      ->check(CLI::Range(0.5, 3.0))
+      ->check(CLI::Range(sim::FollowerConfig::kMinToleranceTurns,
+                         sim::FollowerConfig::kMaxToleranceTurns))
       ->capture_default_str();
   cmd->add_option("--keyframe-weight", o->keyframe_weight,
                   "how many times a keyframe label (one that repeating the previous action "

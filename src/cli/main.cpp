@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   edgevln::cli::add_serve_command(app);
   edgevln::cli::add_bench_command(app);
   edgevln::cli::add_train_backbone_command(app);
+  edgevln::cli::add_whiten_vision_command(app);
 
   try {
     app.parse(argc, argv);

@@ -11,7 +11,10 @@ namespace {
 
 class ExpertAgent : public Agent {
  public:
-  explicit ExpertAgent(const sim::FollowerConfig& config) : config_(config) {}
+  explicit ExpertAgent(const sim::FollowerConfig& config) : config_(config) {
+    // Before any episode starts, rather than at the first one's follower.
+    sim::check_tolerance_turns(config.tolerance_turns, "FollowerConfig::tolerance_turns");
+  }
   void reset(const EpisodeContext& ctx) override {
     env_ = &ctx.environment;
     follower_.emplace(env_->goal_field(), config_);
@@ -75,8 +78,9 @@ bool is_baseline_agent(const std::string& name) {
   return name == "expert" || name == "random" || name == "forward";
 }
 
-std::unique_ptr<Agent> make_baseline_agent(const std::string& name, uint64_t seed) {
-  if (name == "expert") return make_expert_agent();
+std::unique_ptr<Agent> make_baseline_agent(const std::string& name, uint64_t seed,
+                                           const sim::FollowerConfig& expert) {
+  if (name == "expert") return make_expert_agent(expert);
   if (name == "random") return make_random_agent(seed);
   if (name == "forward") return make_forward_agent();
   throw Error("--agent: expected expert, random, forward or driver, got \"" + name + "\"");

@@ -16,8 +16,10 @@ namespace edgevln::eval {
 std::unique_ptr<Agent> make_expert_agent(const sim::FollowerConfig& config = {});
 std::unique_ptr<Agent> make_random_agent(uint64_t seed);
 std::unique_ptr<Agent> make_forward_agent(int forward_steps = 40);
-// "expert", "random" or "forward"; throws Error naming the accepted names otherwise.
-std::unique_ptr<Agent> make_baseline_agent(const std::string& name, uint64_t seed = 0);
+// "expert" (with `expert`'s settings), "random" (seeded) or "forward"; throws Error naming the
+// accepted names otherwise.
+std::unique_ptr<Agent> make_baseline_agent(const std::string& name, uint64_t seed = 0,
+                                           const sim::FollowerConfig& expert = {});
 bool is_baseline_agent(const std::string& name);
 
 }  // namespace edgevln::eval

@@ -91,9 +91,10 @@ std::vector<size_t> shard_positions(size_t count, int index, int shards, int lim
   return out;
 }
 
-AgentFactory baseline_agent_factory(const std::string& name, uint64_t seed) {
-  make_baseline_agent(name, seed);  // validates the name now
-  return [name, seed]() { return make_baseline_agent(name, seed); };
+AgentFactory baseline_agent_factory(const std::string& name, uint64_t seed,
+                                    const sim::FollowerConfig& expert) {
+  make_baseline_agent(name, seed, expert);  // validates the name now
+  return [name, seed, expert]() { return make_baseline_agent(name, seed, expert); };
 }
 
 EpisodeRun run_episode(const Episode& ep, const std::vector<Point3>& gt_locations, Agent& agent,

@@ -18,6 +18,7 @@
 #include "eval/episode.h"
 #include "eval/results.h"
 #include "sim/camera.h"
+#include "sim/shortest-path-follower.h"
 
 namespace edgevln::eval {
 
@@ -43,8 +44,9 @@ void parse_shard(const std::string& text, int* index, int* count);
 std::vector<size_t> shard_positions(size_t episode_count, int shard_index, int shard_count,
                                     int limit);
 
-// Factory for "expert" | "random" | "forward" (seeded with `seed`).
-AgentFactory baseline_agent_factory(const std::string& name, uint64_t seed);
+// Factory for "expert" (with `expert`'s settings) | "random" (seeded with `seed`) | "forward".
+AgentFactory baseline_agent_factory(const std::string& name, uint64_t seed,
+                                    const sim::FollowerConfig& expert = {});
 
 // Runs (or resumes) the evaluation; returns the summary of the shard's results so far.
 EvalSummary run_eval(const EvalOptions& options, const AgentFactory& make_agent);

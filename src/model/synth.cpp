@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -21,6 +22,8 @@
 namespace edgevln {
 
 namespace {
+
+using VisionInit = SynthOptions::VisionInit;
 
 struct LlmShape {
   uint32_t layers, embd, ff, heads, kv_heads, vocab;
@@ -113,10 +116,11 @@ std::string recipe(const SynthOptions& o, const std::string& part) {
          ";vision_layers=" + std::to_string(o.vision_layers) + (o.tied_output ? ";tied" : "") +
          (part == "llm" && o.llm_init_std != 0.02f ? ";std=" + std::to_string(o.llm_init_std)
                                                    : "") +
-         (part != "llm" && o.vision_position_std != 0.5f && !o.structured_vision
+         (part != "llm" && o.vision_position_std != 0.5f && o.vision_init == VisionInit::Random
               ? ";position_std=" + std::to_string(o.vision_position_std)
               : "") +
-         (part != "llm" && o.structured_vision ? ";structured" : "") +
+         (part != "llm" && o.vision_init == VisionInit::Structured ? ";structured" : "") +
+         (part != "llm" && o.vision_init == VisionInit::Located ? ";located" : "") +
          (part == "llm" ? ";v1" : ";v2");
 }
 
@@ -234,6 +238,44 @@ bool ends_with(const std::string& text, const std::string& suffix) {
          text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
+// The patch embedding of `features` DCT outputs (the rest zero): output o reads channel o % 3 at
+// the (o / 3)-th frequency pair (u, v) in order of u + v, then u, scaled so that the DC term is
+// the patch's mean normalised pixel. ggml layout [x, y, channel, output].
+std::function<float(int64_t)> dct_patch_embedding(int64_t patch, int64_t features) {
+  std::vector<std::pair<int, int>> frequencies;
+  for (int sum = 0; static_cast<int64_t>(frequencies.size()) * 3 < features; ++sum)
+    for (int u = 0; u <= sum; ++u) frequencies.push_back({u, sum - u});
+  const double pi = std::acos(-1.0), size = static_cast<double>(patch);
+  auto dct = [size, pi](int k, int x) {
+    const double a = k == 0 ? std::sqrt(1.0 / size) : std::sqrt(2.0 / size);
+    return a * std::cos(pi * (2 * x + 1) * k / (2.0 * size));
+  };
+  return [=](int64_t i) {
+    const int64_t p = patch, x = i % p, y = i / p % p, c = i / (p * p) % 3, o = i / (p * p * 3);
+    if (o >= features || o % 3 != c) return 0.0f;
+    const auto [u, v] = frequencies[static_cast<size_t>(o / 3)];
+    return static_cast<float>(dct(u, static_cast<int>(x)) * dct(v, static_cast<int>(y)) / size);
+  };
+}
+
+// Both legible towers: the named tensors get their explicit values; of the rest, the blocks'
+// outputs, every bias and the position embedding are zero (the blocks add nothing), and the
+// blocks' layer-norm gains one. Attention and FFN input matrices keep their random values.
+void make_legible(std::vector<TensorPlan>& plan,
+                  const std::map<std::string, std::function<float(int64_t)>>& values) {
+  for (auto& t : plan) {
+    const std::string& n = t.name;
+    if (const auto it = values.find(n); it != values.end()) {
+      t.init = Init::Explicit, t.value = it->second;
+    } else if (ends_with(n, ".bias") || n == "v.position_embd.weight" ||
+               ends_with(n, "attn_out.weight") || ends_with(n, "ffn_down.weight")) {
+      t.init = Init::Zeros;
+    } else if (ends_with(n, "ln1.weight") || ends_with(n, "ln2.weight")) {
+      t.init = Init::Ones;
+    }
+  }
+}
+
 // The random tower's features are a random nonlinear function of the whole frame (its
 // attention mixes every patch into every token). The structured tower, the same tensors with
 // other values, keeps the frame's layout legible instead: each patch token is the patch's
@@ -241,27 +283,13 @@ bool ends_with(const std::string& text, const std::string& suffix) {
 // normalised pixel), every block adds nothing (zero output projections), and the projector
 // passes the features through its GELU unchanged (GELU(x) - GELU(-x) = x) into a fixed random
 // projection to projector_dim. So each pooled token describes the colour and coarse shading of
-// its region of the image, linearly. Attention and FFN input matrices keep their random values.
+// its region of the image, linearly.
 void make_structured(std::vector<TensorPlan>& plan, const VisionShape& s, uint64_t seed) {
   const int64_t w = s.width, p = s.patch, d = s.projector_dim;
   if (2 * w > d)
     throw Error("synth: the structured tower needs projector_dim >= 2 x width (" +
                 std::to_string(d) + " < 2 x " + std::to_string(w) + ")");
-  // Output o reads channel o % 3 at the (o / 3)-th frequency pair in order of u + v, then u.
-  std::vector<std::pair<int, int>> frequencies;
-  for (int sum = 0; static_cast<int64_t>(frequencies.size()) * 3 < w; ++sum)
-    for (int u = 0; u <= sum; ++u) frequencies.push_back({u, sum - u});
-  const double pi = std::acos(-1.0), size = static_cast<double>(p);
-  auto dct = [size, pi](int k, int x) {
-    const double a = k == 0 ? std::sqrt(1.0 / size) : std::sqrt(2.0 / size);
-    return a * std::cos(pi * (2 * x + 1) * k / (2.0 * size));
-  };
-  auto patch = [=](int64_t i) {  // ggml layout [x, y, channel, output]
-    const int64_t x = i % p, y = i / p % p, c = i / (p * p) % 3, o = i / (p * p * 3);
-    if (o % 3 != c) return 0.0f;
-    const auto [u, v] = frequencies[static_cast<size_t>(o / 3)];
-    return static_cast<float>(dct(u, static_cast<int>(x)) * dct(v, static_cast<int>(y)) / size);
-  };
+  auto patch = dct_patch_embedding(p, w);
   auto expand = [w](int64_t i) {  // [w, d]: hidden j holds +x_j, hidden w + j holds -x_j
     const int64_t in = i % w, hidden = i / w;
     return hidden == in ? 1.0f : hidden == in + w ? -1.0f : 0.0f;
@@ -278,21 +306,64 @@ void make_structured(std::vector<TensorPlan>& plan, const VisionShape& s, uint64
     const float r = (*random_projection)[static_cast<size_t>(o * w + hidden % w)];
     return hidden < w ? r : -r;
   };
-  for (auto& t : plan) {
-    const std::string& n = t.name;
-    if (n == "v.patch_embd.weight") {
-      t.init = Init::Explicit, t.value = patch;
-    } else if (n == "mm.0.weight") {
-      t.init = Init::Explicit, t.value = expand;
-    } else if (n == "mm.2.weight") {
-      t.init = Init::Explicit, t.value = project;
-    } else if (ends_with(n, ".bias") || n == "v.position_embd.weight" ||
-               ends_with(n, "attn_out.weight") || ends_with(n, "ffn_down.weight")) {
-      t.init = Init::Zeros;
-    } else if (ends_with(n, "ln1.weight") || ends_with(n, "ln2.weight")) {
-      t.init = Init::Ones;
+  make_legible(plan,
+               {{"v.patch_embd.weight", patch}, {"mm.0.weight", expand}, {"mm.2.weight", project}});
+}
+
+// The structured tower's tokens, averaged over a frame (as attention that does not yet prefer
+// any position does), lose where each region was. The located tower keeps it: pooled token q
+// (of the G x G grid) writes F = projector_dim / G^2 - 1 DCT features of its region into its own
+// slot, row dimensions [q (F + 1), q (F + 1) + F), and a marker 1 into the slot's last
+// dimension, zeros elsewhere. The tower gets q through its position embedding (a one-hot in
+// dimensions [F, F + G^2) of the patches pooled into q); the projector's GELU gates the
+// features by it: hidden q F + j = GELU(x_j + 2 B onehot_q - B) is x_j + B in its slot and 0
+// elsewhere, hidden G^2 F + q = GELU(2 B onehot_q - B) is B or 0, and mm.2 takes their
+// difference. B = 8 keeps both sides of the GELU within 1e-8 of linear and of zero for
+// features within +-2. Pooling averages the 2 x 2 patches of each slot, all gated alike.
+void make_located(std::vector<TensorPlan>& plan, const VisionShape& s, const VisionConfig& c) {
+  const int64_t w = s.width, p = s.patch, d = s.projector_dim, grid = c.patch_grid();
+  const int64_t out = c.pooled_grid, slots = out * out, slot_dim = d / slots,
+                features = slot_dim - 1;
+  if (features < 3 || features + slots > w || slots * features + slots > d || grid % out != 0)
+    throw Error(
+        "synth: the located tower needs width >= features + slots and projector_dim >= "
+        "slots x (features + 1), with at least 3 features per slot");
+  constexpr float kGate = 8.0f;
+  auto patch = dct_patch_embedding(p, features);
+  auto slot_of_patch = [grid, out](int64_t patch_index) {
+    const int64_t r = patch_index / grid, col = patch_index % grid, step = grid / out;
+    return (r / step) * out + col / step;
+  };
+  auto position = [=](int64_t i) {  // [w, grid^2]: one-hot of the patch's slot
+    const int64_t dim = i % w, patch_index = i / w;
+    return dim == features + slot_of_patch(patch_index) ? 1.0f : 0.0f;
+  };
+  auto expand = [=](int64_t i) {  // [w, d]: input dim i % w into hidden i / w
+    const int64_t in = i % w, hidden = i / w;
+    if (hidden < slots * features) {
+      const int64_t q = hidden / features, j = hidden % features;
+      return in == j ? 1.0f : in == features + q ? 2 * kGate : 0.0f;
     }
-  }
+    if (hidden < slots * features + slots)
+      return in == features + (hidden - slots * features) ? 2 * kGate : 0.0f;
+    return 0.0f;
+  };
+  auto expand_bias = [=](int64_t hidden) {
+    return hidden < slots * features + slots ? -kGate : 0.0f;
+  };
+  auto project = [=](int64_t i) {  // [d, d]: hidden i % d into output i / d
+    const int64_t hidden = i % d, o = i / d, q = o / slot_dim, j = o % slot_dim;
+    if (q >= slots) return 0.0f;
+    const int64_t gate = slots * features + q;
+    if (j == features) return hidden == gate ? 1.0f / kGate : 0.0f;  // the slot's marker
+    if (hidden == q * features + j) return 1.0f;
+    return hidden == gate ? -1.0f : 0.0f;
+  };
+  make_legible(plan, {{"v.patch_embd.weight", patch},
+                      {"v.position_embd.weight", position},
+                      {"mm.0.weight", expand},
+                      {"mm.0.bias", expand_bias},
+                      {"mm.2.weight", project}});
 }
 
 void write_vision(const std::string& path, const VisionShape& s, const SynthOptions& o,
@@ -303,7 +374,8 @@ void write_vision(const std::string& path, const VisionShape& s, const SynthOpti
   writer.set_string("general.name", "edgevln-synth-" + o.preset + "-vision");
   writer.set_string("edgevln.synth.recipe", recipe(o, "vision"));
   auto plan = random_tower_plan(s, config, o.weight_type, o.vision_position_std);
-  if (o.structured_vision) make_structured(plan, s, o.seed + 1);
+  if (o.vision_init == VisionInit::Structured) make_structured(plan, s, o.seed + 1);
+  if (o.vision_init == VisionInit::Located) make_located(plan, s, config);
   write_tensors(writer, plan, o.seed + 1, progress);
 }
 

@@ -31,10 +31,13 @@ struct SynthOptions {
   // Standard deviation of the vision tower's position embedding (uniform); at 0.5 it is as
   // large as the patch content, and every frame's tokens share it.
   float vision_position_std = 0.5f;
-  // The tower keeps the frame's layout legible (each token: its region's low spatial
-  // frequencies per colour channel, linearly) instead of random features; see synth.cpp.
-  // Its position embedding is zero, so vision_position_std does not apply.
-  bool structured_vision = false;
+  // Random: random tower and projector. Structured: each token holds its region's low spatial
+  // frequencies per colour channel, linearly. Located: the same features, each token's in its
+  // own slot of the row, so that an average over tokens keeps where each region is. See
+  // synth.cpp. Neither of the latter has a random position embedding, so
+  // vision_position_std applies to Random only.
+  enum class VisionInit { Random, Structured, Located };
+  VisionInit vision_init = VisionInit::Random;
 };
 
 struct SynthResult {

@@ -9,6 +9,7 @@ target_sources(edgevln PRIVATE
   nav-grid.cpp
   png-writer.cpp
   polyline.cpp
+  random-poses.cpp
   renderer.cpp
   scene.cpp
   shortest-path-follower.cpp

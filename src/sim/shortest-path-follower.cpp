@@ -1,11 +1,26 @@
 #include "sim/shortest-path-follower.h"
 
 #include <cmath>
+#include <cstdio>
 
 namespace edgevln::sim {
 
+void check_tolerance_turns(double tolerance_turns, const std::string& what) {
+  if (tolerance_turns >= FollowerConfig::kMinToleranceTurns &&
+      tolerance_turns <= FollowerConfig::kMaxToleranceTurns)
+    return;
+  char text[160];
+  std::snprintf(text, sizeof text,
+                " is %g, expected %g..%g turns (below half a turn the expert turns back and forth)",
+                tolerance_turns, FollowerConfig::kMinToleranceTurns,
+                FollowerConfig::kMaxToleranceTurns);
+  throw Error(what + text);
+}
+
 ShortestPathFollower::ShortestPathFollower(const DistanceField& to_goal, FollowerConfig config)
-    : field_(to_goal), config_(config) {}
+    : field_(to_goal), config_(config) {
+  check_tolerance_turns(config_.tolerance_turns, "FollowerConfig::tolerance_turns");
+}
 
 Action ShortestPathFollower::next_action(const AgentState& state) const {
   const Vec2 p = floor_point(state.position);

@@ -12,6 +12,7 @@
 #include "eval/driver-agent.h"
 #include "eval/episode-io.h"
 #include "eval/evaluator.h"
+#include "sim/shortest-path-follower.h"
 #include "train/backbone-trainer.h"
 #include "train/window-collection.h"
 #include "train/window-sequences.h"
@@ -125,9 +126,7 @@ int run_imitation(const ImitationRunOptions& o) {
         ">= 1");
   if (o.accumulate < 1 || o.warmup_steps < 0)
     throw Error("train-backbone: --accumulate must be >= 1 and --warmup-steps >= 0");
-  if (!(o.expert_tolerance >= 0.5 && o.expert_tolerance <= 3.0))
-    throw Error("train-backbone: --expert-tolerance " + std::to_string(o.expert_tolerance) +
-                ", expected 0.5..3 turns (below half a turn the expert would turn back and forth)");
+  sim::check_tolerance_turns(o.expert_tolerance, "train-backbone: --expert-tolerance");
   if (!(o.expert_takeover >= 0.0 && o.expert_takeover <= 1.0))
     throw Error("train-backbone: --expert-takeover " + std::to_string(o.expert_takeover) +
                 ", expected a probability in 0..1");

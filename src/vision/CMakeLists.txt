@@ -1,2 +1,2 @@
 target_sources(edgevln PRIVATE image-io.cpp image-resize.cpp pooling.cpp preprocess.cpp
-                               vision-encoder.cpp)
+                               projector-whitening.cpp vision-encoder.cpp)

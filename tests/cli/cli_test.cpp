@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "common/atomic-file.h"
+#include "eval/results.h"
 #include "telemetry/gpu-memory.h"
 #include "telemetry/sensor-detect.h"
 #include "test-support.h"
@@ -108,6 +109,55 @@ TEST(Cli, DriverRunsRecordedFramesAndClosedLoop) {
   expect_clean_failure(
       run("eval --episodes " + dir + "/ep.json.gz --agent driver --out " + dir + "/e2"),
       "--model and --vision are required");
+  // The expert's tolerance reaches it through the baseline agents, and only it.
+  for (const char* run_dir : {"/expert", "/straighter"}) std::filesystem::remove_all(dir + run_dir);
+  r = run("eval --episodes " + dir + "/ep.json.gz --agent expert --out " + dir + "/expert");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = run("eval --episodes " + dir + "/ep.json.gz --agent expert --expert-tolerance 0.75 --out " +
+          dir + "/straighter");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto straighter =
+      edgevln::eval::read_results_file(dir + "/straighter/results.jsonl", false);
+  const auto closest = edgevln::eval::read_results_file(dir + "/expert/results.jsonl", false);
+  ASSERT_EQ(straighter.size(), 2u);
+  ASSERT_EQ(closest.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    EXPECT_TRUE(straighter[k].success);
+    EXPECT_NE(straighter[k].actions, closest[k].actions) << "the tolerance changed nothing";
+  }
+  expect_clean_failure(
+      run("eval --episodes " + dir + "/ep.json.gz --agent random --expert-tolerance 0.75 --out " +
+          dir + "/e3"),
+      "applies to --agent expert only");
+  r = run("eval --episodes " + dir + "/ep.json.gz --agent expert --expert-tolerance 0.25 --out " +
+          dir + "/e4");
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.output.find("--expert-tolerance: Value 0.25 not in range"), std::string::npos)
+      << r.output;
+}
+
+// `edgevln whiten-vision` on frames of the episodes' houses: the file it writes loads and
+// pairs with the LLM, and bad input names the problem and writes nothing.
+TEST(Cli, WhitenVisionWritesALoadableTower) {
+  const auto files = edgevln::test::tiny_backbone();
+  const auto dir = edgevln::test::scratch_dir("cli-whiten");
+  std::filesystem::remove(dir + "/vision.gguf");
+  CliRun r = run("episodes --split train --count 3 --seed 2 --out " + dir + "/ep.json.gz");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = run("whiten-vision --vision " + files.vision_path + " --episodes " + dir +
+          "/ep.json.gz --poses-per-house 6 --out " + dir + "/vision.gguf");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("whitened over"), std::string::npos) << r.output;
+  r = run("inspect " + files.llm_path + " " + dir + "/vision.gguf");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("fit"), std::string::npos) << r.output;
+  expect_clean_failure(run("whiten-vision --vision " + files.vision_path + " --episodes " + dir +
+                           "/nowhere.json.gz --out " + dir + "/never.gguf"),
+                       "nowhere.json.gz");
+  expect_clean_failure(run("whiten-vision --vision " + files.vision_path + " --episodes " + dir +
+                           "/ep.json.gz --out " + files.vision_path),
+                       "--out must differ from --vision");
+  EXPECT_FALSE(std::filesystem::exists(dir + "/never.gguf"));
 }
 
 namespace {

@@ -134,7 +134,7 @@ TEST_F(Episodes, AMoreTolerantExpertZigzagsLessAndStillArrives) {
   straighter.tolerance_turns = 0.75;
   const std::string straight_dir = scratch_dir("expert-three-quarters");
   const EvalSummary straight =
-      run_eval(options(straight_dir), [&] { return make_expert_agent(straighter); });
+      run_eval(options(straight_dir), baseline_agent_factory("expert", 0, straighter));
   EXPECT_GE(straight.success, 0.9);
   EXPECT_GT(straight.spl, 0.85);
   const int zigzags = single_turns(close_dir + "/results.jsonl");
@@ -142,6 +142,9 @@ TEST_F(Episodes, AMoreTolerantExpertZigzagsLessAndStillArrives) {
   std::printf("single turns between forward steps: %d at half a turn, %d at three quarters\n",
               zigzags, fewer);
   EXPECT_LT(fewer * 2, zigzags);
+  sim::FollowerConfig wavering;
+  wavering.tolerance_turns = 0.25;  // would turn back and forth
+  EXPECT_THROW(baseline_agent_factory("expert", 0, wavering), Error);
 }
 
 TEST_F(Episodes, RandomAndForwardRarelySucceed) {

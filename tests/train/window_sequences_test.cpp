@@ -213,14 +213,14 @@ TEST(WindowSequences, TheExpertTakesOverAtAWindowBoundaryAndReachesTheGoal) {
   Rollout r = long_episode();
   r.options.max_steps = 500;
 
-  train::RolloutRecorder never(*vision, driver.get(), options, {0.0, 1});
+  train::RolloutRecorder never(*vision, driver.get(), options, {0.0, 1, {}});
   eval::run_episode(r.episode, {}, never, r.options);
   const auto alone = never.finish();
   EXPECT_EQ(alone.takeover_step, -1);
   ASSERT_GT(alone.steps.size(), 32u) << "the random model stopped inside the first window";
   for (const auto& s : alone.steps) EXPECT_FALSE(s.by_expert);
 
-  train::RolloutRecorder always(*vision, driver.get(), options, {1.0, 1});
+  train::RolloutRecorder always(*vision, driver.get(), options, {1.0, 1, {}});
   const auto run = eval::run_episode(r.episode, {}, always, r.options);
   const auto mixed = always.finish();
   ASSERT_EQ(mixed.takeover_step, 32);  // the first boundary after the first window
@@ -249,5 +249,5 @@ TEST(WindowSequences, TheExpertTakesOverAtAWindowBoundaryAndReachesTheGoal) {
     }
   EXPECT_EQ(seqs.back().labels.back(), builder.action_token(Action::Stop));
 
-  EXPECT_THROW(train::RolloutRecorder(*vision, driver.get(), options, {1.5, 1}), Error);
+  EXPECT_THROW(train::RolloutRecorder(*vision, driver.get(), options, {1.5, 1, {}}), Error);
 }

@@ -33,18 +33,23 @@ TEST(VisionEncoder, RejectsZeroSizedImagesAndWrongFiles) {
   EXPECT_THROW(VisionEncoder::load(files.llm_path), Error);  // an LLM is not a vision file
 }
 
+// The tiny preset's vision file with the given tower, written once into its own folder.
+std::unique_ptr<VisionEncoder> tiny_tower(SynthOptions::VisionInit init, const std::string& dir) {
+  SynthOptions options;
+  options.preset = "tiny";
+  options.seed = 3;
+  options.vision_init = init;
+  options.write_llm = false;
+  options.out_dir = test::scratch_dir(dir);
+  return VisionEncoder::load(synthesize_backbone(options).vision_path);
+}
+
 // The structured tower (synth --vision-init structured) must keep the frame's layout: through
 // the real encoder (patch conv, blocks, mlp2x_gelu projector, bilinear pooling) each pooled
 // token is a fixed linear function of its region's mean colour, so a frame whose left half is
 // one colour and right half another gives the two colours' tokens in the two halves.
 TEST(VisionEncoder, TheStructuredTowerKeepsEachRegionsColour) {
-  SynthOptions options;
-  options.preset = "tiny";
-  options.seed = 3;
-  options.structured_vision = true;
-  options.write_llm = false;
-  options.out_dir = test::scratch_dir("structured-tower");
-  auto encoder = VisionEncoder::load(synthesize_backbone(options).vision_path);
+  auto encoder = tiny_tower(SynthOptions::VisionInit::Structured, "structured-tower");
   const int size = encoder->image_size(), dim = encoder->embedding_dim();
   const int grid = static_cast<int>(std::lround(std::sqrt(encoder->tokens_per_frame())));
   auto frame = [size](std::array<uint8_t, 3> left, std::array<uint8_t, 3> right) {
@@ -82,6 +87,41 @@ TEST(VisionEncoder, TheStructuredTowerKeepsEachRegionsColour) {
       ASSERT_NEAR(rs[static_cast<size_t>(i)],
                   left ? ra[static_cast<size_t>(i)] : rb[static_cast<size_t>(i)], 1e-3 * scale)
           << "token " << token;
+    }
+  }
+}
+
+// The located tower (synth --vision-init located): through the real encoder, pooled token q
+// writes its region's features into its own slot of the row, dimensions [16 q, 16 q + 16) at
+// the tiny width: the mean normalised colour per channel first (SigLIP's (x / 255 - 0.5) / 0.5),
+// the slot's marker 1 last, and nothing outside the slot.
+TEST(VisionEncoder, TheLocatedTowerWritesEachRegionIntoItsOwnSlot) {
+  auto encoder = tiny_tower(SynthOptions::VisionInit::Located, "located-tower");
+  const int size = encoder->image_size(), dim = encoder->embedding_dim();
+  const int tokens = encoder->tokens_per_frame(), slot = dim / tokens;
+  const int grid = static_cast<int>(std::lround(std::sqrt(tokens)));
+  ASSERT_EQ(slot, 16);
+  const std::array<uint8_t, 3> left{200, 40, 100}, right{20, 160, 60};
+  Image image{size, size, std::vector<uint8_t>(static_cast<size_t>(size * size * 3))};
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x)
+      for (int c = 0; c < 3; ++c)
+        image.rgb[static_cast<size_t>((y * size + x) * 3 + c)] = x < size / 2 ? left[c] : right[c];
+  const auto v = encoder->encode(image);
+  for (int q = 0; q < tokens; ++q) {
+    const auto& colour = q % grid < grid / 2 ? left : right;
+    for (int i = 0; i < dim; ++i) {
+      const float x = v[static_cast<size_t>(q * dim + i)];
+      const int own = i - q * slot;
+      // The tiny pair stores its matrices in F16: about 3 decimal digits.
+      if (own < 0 || own >= slot) {
+        ASSERT_NEAR(x, 0.0f, 1e-3) << "token " << q << " writes outside its slot, dim " << i;
+      } else if (own < 3) {
+        ASSERT_NEAR(x, (colour[static_cast<size_t>(own)] / 255.0f - 0.5f) / 0.5f, 5e-3)
+            << "token " << q << " channel " << own;
+      } else if (own == slot - 1) {
+        ASSERT_NEAR(x, 1.0f, 1e-3) << "token " << q << " marker";
+      }
     }
   }
 }
