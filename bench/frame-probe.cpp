@@ -244,6 +244,7 @@ int main(int argc, char** argv) {
     auto sequences_of = [&](const char* path, int count, uint64_t seed) {
       auto episodes = eval::read_episodes(path).episodes;
       episodes.resize(std::min<size_t>(episodes.size(), static_cast<size_t>(count)));
+      if (episodes.empty()) throw Error(std::string(path) + ": no episodes");
       // One expert episode gives the free-space probe its text; its poses need no rollout.
       const std::vector<eval::Episode> rolled(episodes.begin(),
                                               free_space ? episodes.begin() + 1 : episodes.end());
