@@ -263,6 +263,7 @@ int main(int argc, char** argv) {
     };
     const auto train_set = sequences_of(argv[3], n_train, 1);
     const auto val_set = sequences_of(argv[4], n_val, 2);
+    if (train_set.empty() || val_set.empty()) throw Error("no labels to train on or to score");
     for (const Action a : {Action::Forward, Action::TurnLeft, Action::TurnRight}) {
       const int32_t token = builder.action_token(a);
       const auto n = std::count_if(val_set.begin(), val_set.end(),

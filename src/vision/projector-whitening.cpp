@@ -67,6 +67,8 @@ ProjectorWhitening fit_projector_whitening(const std::vector<float>& rows, int d
   const size_t n = static_cast<size_t>(dim), count = rows.size() / n;
   if (count < 2) throw Error("projector whitening: needs at least two token rows");
   if (!(target_rms > 0)) throw Error("projector whitening: the target RMS must be > 0");
+  if (!(min_relative_variance >= 0 && min_relative_variance < 1))
+    throw Error("projector whitening: the relative variance threshold must be in [0, 1)");
 
   std::vector<double> mean(n, 0.0), covariance(n * n, 0.0), centred(n);
   for (size_t r = 0; r < count; ++r)
@@ -158,15 +160,18 @@ void write_whitened_vision(const std::string& in_path, const ProjectorWhitening&
   gguf_set_kv(writer.meta(), in.raw());
   gguf_remove_key(writer.meta(), "edgevln.synth.recipe");  // no longer the synth's file
   writer.set_string("edgevln.vision.whitening", description);
-  for (const TensorInfo& t : in.tensors()) writer.declare_tensor(t.name, t.type, t.shape);
+  auto written_type = [](const TensorInfo& t) {
+    return t.name == "mm.2.weight" || t.name == "mm.2.bias" ? GGML_TYPE_F32 : t.type;
+  };
+  for (const TensorInfo& t : in.tensors()) writer.declare_tensor(t.name, written_type(t), t.shape);
   writer.write_header();
   std::vector<uint8_t> raw;
   for (const TensorInfo& t : in.tensors()) {
     if (t.name == "mm.2.weight") {
-      const auto bytes = encode_rows(t.type, new_weight.data(), d, hidden);
+      const auto bytes = encode_rows(GGML_TYPE_F32, new_weight.data(), d, hidden);
       writer.write_tensor(t.name, bytes.data(), bytes.size());
     } else if (t.name == "mm.2.bias") {
-      const auto bytes = encode_rows(t.type, new_bias.data(), 1, d);
+      const auto bytes = encode_rows(GGML_TYPE_F32, new_bias.data(), 1, d);
       writer.write_tensor(t.name, bytes.data(), bytes.size());
     } else {
       raw.resize(t.bytes);

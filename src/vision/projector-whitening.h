@@ -24,7 +24,9 @@ struct ProjectorWhitening {
 // Fits the whitening on `rows` (count x dim floats, row-major). Every kept direction gets the
 // spread that gives the whitened rows a mean square of target_rms^2 per coordinate; directions
 // with variance below min_relative_variance x the largest are dropped. Throws Error when there
-// are fewer than two rows or `rows` is not a whole number of rows.
+// are fewer than two rows, `rows` is not a whole number of rows, or min_relative_variance is not
+// in [0, 1). The eigendecomposition (cyclic Jacobi) costs O(dim^3) per sweep: a second for the
+// tiny preset's 256, hours for the 8B's 3584.
 ProjectorWhitening fit_projector_whitening(const std::vector<float>& rows, int dim,
                                            double target_rms, double min_relative_variance = 1e-6);
 
@@ -33,9 +35,10 @@ std::vector<float> apply_projector_whitening(const ProjectorWhitening& whitening
                                              const std::vector<float>& rows);
 
 // Copies the vision GGUF at `in_path` to `out_path` with mm.2 (weight and bias) replaced by
-// the whitening of its output, in mm.2's own tensor types; every other tensor and key is
-// kept, and `edgevln.vision.whitening` records the fit. Throws Error naming the file when
-// the whitening does not match its projection size.
+// the whitening of its output, in F32: the gains of weakly varying directions would amplify a
+// half type's rounding. Every other tensor and key is kept, except `edgevln.synth.recipe`
+// (`synth` must not take the file for its own), and `edgevln.vision.whitening` records the
+// fit. Throws Error naming the file when the whitening does not match its projection size.
 void write_whitened_vision(const std::string& in_path, const ProjectorWhitening& whitening,
                            const std::string& out_path, const std::string& description);
 

@@ -11,6 +11,7 @@
 
 #include "common/atomic-file.h"
 #include "eval/results.h"
+#include "model/gguf-file.h"
 #include "telemetry/gpu-memory.h"
 #include "telemetry/sensor-detect.h"
 #include "test-support.h"
@@ -150,7 +151,10 @@ TEST(Cli, WhitenVisionWritesALoadableTower) {
   EXPECT_NE(r.output.find("whitened over"), std::string::npos) << r.output;
   r = run("inspect " + files.llm_path + " " + dir + "/vision.gguf");
   EXPECT_EQ(r.status, 0) << r.output;
-  EXPECT_NE(r.output.find("fit"), std::string::npos) << r.output;
+  const edgevln::GgufFile whitened(dir + "/vision.gguf");
+  EXPECT_NE(whitened.get_string("edgevln.vision.whitening").find("6 poses in each of"),
+            std::string::npos);
+  EXPECT_EQ(whitened.find_tensor("mm.2.weight")->type, GGML_TYPE_F32);
   expect_clean_failure(run("whiten-vision --vision " + files.vision_path + " --episodes " + dir +
                            "/nowhere.json.gz --out " + dir + "/never.gguf"),
                        "nowhere.json.gz");

@@ -121,6 +121,8 @@ TEST(VisionEncoder, TheLocatedTowerWritesEachRegionIntoItsOwnSlot) {
             << "token " << q << " channel " << own;
       } else if (own == slot - 1) {
         ASSERT_NEAR(x, 1.0f, 1e-3) << "token " << q << " marker";
+      } else {  // the halves split between patches, so every patch is flat: no AC term
+        ASSERT_NEAR(x, 0.0f, 1e-3) << "token " << q << " frequency " << own;
       }
     }
   }

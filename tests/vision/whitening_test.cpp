@@ -71,6 +71,7 @@ TEST(ProjectorWhitening, WhitensTheDirectionsTheRowsVaryIn) {
   EXPECT_THROW(fit_projector_whitening(rows, 7, 0.5), Error);
   EXPECT_THROW(fit_projector_whitening(std::vector<float>(6, 1.0f), 6, 0.5), Error);
   EXPECT_THROW(fit_projector_whitening(std::vector<float>(60, 1.0f), 6, 0.5), Error);
+  EXPECT_THROW(fit_projector_whitening(rows, 6, 0.5, 1.0), Error);
 }
 
 // The rewritten file, through the real encoder, gives the whitened tokens of the original:
@@ -108,7 +109,8 @@ TEST(ProjectorWhitening, TheWhitenedFileEncodesWhitenedTokens) {
       largest = std::max(largest, std::abs(double(expected[k * tokens.size() + i])));
     }
   }
-  // mm.2 stays in the file's type (F16 in the tiny pair): about 3 decimal digits.
+  // mm.2 is written in F32, but the original's F16 mm.2 rounded its input to F16 (ggml's F16
+  // matrix product), and the whitening's gains magnify that difference: 0.2 % of the largest.
   EXPECT_LT(worst, 5e-3 * largest) << "largest " << largest;
 
   ProjectorWhitening wrong = w;
