@@ -8,8 +8,7 @@
 namespace edgevln::cli {
 
 void add_whiten_vision_command(CLI::App& app) {
-  auto o =
-      std::make_shared<train::VisionWhiteningOptions>(train::default_vision_whitening_options());
+  auto o = std::make_shared<train::VisionWhiteningOptions>();
   auto* cmd = app.add_subcommand(
       "whiten-vision",
       "Rewrite a vision GGUF's last projector layer so that its tokens are whitened on frames "

@@ -213,11 +213,11 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
     const auto columns = static_cast<size_t>(g.logits->ne[0]);
     std::vector<float> all_rows(columns * label.positions.size());
     ggml_backend_tensor_get(g.logits, all_rows.data(), 0, all_rows.size() * sizeof(float));
-    std::vector<float> logits(columns * s.labels.size());
+    std::vector<float> logits;  // each label's first row, for `out`
     result.labels = static_cast<int>(s.labels.size());
     for (size_t i = 0; i < s.labels.size(); ++i) {
       const float* row = all_rows.data() + label.first[i] * columns;
-      std::copy(row, row + columns, logits.begin() + static_cast<std::ptrdiff_t>(i * columns));
+      if (out) logits.insert(logits.end(), row, row + columns);
       const int column = target_column(s.labels[i], options_.candidates);
       const bool correct = std::max_element(row, row + columns) - row == column;
       result.loss_sum += cross_entropy(row, columns, column);

@@ -9,15 +9,8 @@
 #include "sim/random-poses.h"
 #include "sim/random.h"
 #include "sim/scene.h"
-#include "train/reference-model.h"
 
 namespace edgevln::train {
-
-VisionWhiteningOptions default_vision_whitening_options() {
-  VisionWhiteningOptions o;
-  o.camera = reference_camera();
-  return o;
-}
 
 ProjectorWhitening whiten_vision(const VisionWhiteningOptions& o) {
   if (o.vision_path.empty() || o.episodes_path.empty() || o.out_path.empty())

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "sim/camera.h"
+#include "train/reference-model.h"
 #include "vision/projector-whitening.h"
 
 namespace edgevln::train {
@@ -17,12 +18,11 @@ struct VisionWhiteningOptions {
   uint64_t seed = 0;
   // Per coordinate, as the LLM's token embeddings at --llm-init-std 0.0625.
   double target_rms = 0.0625;
-  sim::CameraConfig camera;  // the reference camera (160 x 120, 79 degrees) by default
+  sim::CameraConfig camera = reference_camera();
   int threads = 1;
   bool progress = true;
 };
 
-VisionWhiteningOptions default_vision_whitening_options();
 // Fits, writes out_path and returns the fit; throws Error naming the file or option at fault.
 ProjectorWhitening whiten_vision(const VisionWhiteningOptions& options);
 

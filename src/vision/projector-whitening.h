@@ -25,8 +25,8 @@ struct ProjectorWhitening {
 // spread that gives the whitened rows a mean square of target_rms^2 per coordinate; directions
 // with variance below min_relative_variance x the largest are dropped. Throws Error when there
 // are fewer than two rows, `rows` is not a whole number of rows, or min_relative_variance is not
-// in [0, 1). The eigendecomposition (cyclic Jacobi) costs O(dim^3) per sweep: a second for the
-// tiny preset's 256, hours for the 8B's 3584.
+// in [0, 1). The eigendecomposition (cyclic Jacobi) costs O(dim^3) per sweep: made for the tiny
+// preset's 256 (the fit takes seconds), not for the 8B's 3584.
 ProjectorWhitening fit_projector_whitening(const std::vector<float>& rows, int dim,
                                            double target_rms, double min_relative_variance = 1e-6);
 
