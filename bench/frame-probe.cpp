@@ -1,17 +1,16 @@
-// How much does one frame tell, through this tower and this LLM? Every sequence is one frame's
-// image rows and the text that follows the latest frame in a window, up to the answer header,
-// labelled with one action token. A fresh copy of INIT_LLM is trained on those from N_TRAIN
-// train episodes for EPOCHS epochs and scored on the same kind of sequences from the first N_VAL
-// episodes of VAL_EPISODES; then the same again with every image row zeroed (the label prior
-// alone). The gap is what a frame can tell about the label.
-// LABEL `expert`: every chunk opening of the expert's windows, with its latest frame and the
-//   expert's action. Its next action also depends on the route, which no frame shows.
-// LABEL `free-space[:METRES]`: 16 seeded random poses per episode in its house, labelled by the
-//   depth the frame was rendered with: FORWARD when no obstacle (a pixel of the lower half of
-//   the central third that is not the floor) is nearer than METRES (default 2.5), else the
-//   turn towards the half with more depth. Only the frame decides it, so it tests whether the
-//   tokens show walls and furniture at all. (At 4:3 and 79 degrees the camera sees the floor
-//   only beyond 2.0 m, so below that a wall fills the lower half whatever its distance.)
+// How much does one frame tell, through this tower and this LLM? Every sequence is one frame
+// and text up to the answer header, labelled with one action token. A fresh copy of INIT_LLM
+// is trained on those from N_TRAIN train episodes for EPOCHS epochs and scored on the same kind
+// of sequences from the first N_VAL episodes of VAL_EPISODES; then the same again with every
+// image row zeroed (the label prior alone). The gap is what a frame can tell about the label.
+// LABEL `expert`: every chunk opening of the expert's windows, its latest frame's rows and the
+//   text after them, with the expert's action. That also depends on the route, which no frame
+//   shows.
+// LABEL `free-space[:METRES]`: 16 seeded random poses per episode in its house, each frame a
+//   sequence shaped as one later turn, labelled by the depth it was rendered with
+//   (train/free-space-frames.h: FORWARD when nothing is nearer ahead than METRES, default 2.5,
+//   else the turn towards the more open half). Only the frame decides it, so it tests whether
+//   the tokens show walls and furniture at all.
 // Before the LLM, a linear reader: ridge regressions of the one-hot label on a frame's image
 // rows, scored by their argmax on the held-out frames; what it reads, the tokens hold linearly.
 // EPOCHS 0 runs the linear reader alone.
@@ -28,11 +27,9 @@
 
 #include "eval/episode-io.h"
 #include "sim/camera.h"
-#include "sim/random-poses.h"
-#include "sim/random.h"
-#include "sim/scene.h"
 #include "sim/shortest-path-follower.h"
 #include "train/backbone-trainer.h"
+#include "train/free-space-frames.h"
 #include "train/reference-model.h"
 #include "train/window-collection.h"
 #include "train/window-sequences.h"
@@ -63,55 +60,6 @@ std::vector<train::TrainingSequence> latest_frame_sequences(
       s.tokens.insert(s.tokens.end(), w.tokens.begin() + last_image + 1, w.tokens.begin() + p + 1);
       s.label_positions = {static_cast<int>(s.tokens.size()) - 1};
       s.labels = {w.labels[i]};
-      out.push_back(std::move(s));
-    }
-  }
-  return out;
-}
-
-constexpr int kPosesPerEpisode = 16;
-
-// The free-space label of a depth image (see the header comment).
-Action free_space_action(const DepthImage& depth, const sim::CameraConfig& camera,
-                         double free_ahead_m) {
-  const int w = depth.width, h = depth.height;
-  const Intrinsics k = sim::camera_intrinsics(camera);
-  // The floor's depth at row v (below the horizon): the camera height over the ray's slope.
-  auto floor_depth = [&](int v) { return camera.height_m * k.fy / (v + 0.5 - k.cy); };
-  double nearest_ahead = 1e9;
-  double left = 0, right = 0;
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      const float d =
-          depth.metres[static_cast<size_t>(v) * static_cast<size_t>(w) + static_cast<size_t>(u)];
-      if (v >= h / 2 && u >= w / 3 && u < w - w / 3 && d < floor_depth(v) - 0.05)
-        nearest_ahead = std::min(nearest_ahead, double(d));
-      (u < w / 2 ? left : right) += d;
-    }
-  if (nearest_ahead >= free_ahead_m) return Action::Forward;
-  return left > right ? Action::TurnLeft : Action::TurnRight;
-}
-
-// kPosesPerEpisode random free poses in each episode's house, each frame followed by
-// `text_after_frame` and labelled with its free-space action.
-std::vector<train::TrainingSequence> free_space_sequences(
-    const std::vector<eval::Episode>& episodes, VisionEncoder& vision,
-    const train::WindowSequenceBuilder& builder, const std::vector<int32_t>& text_after_frame,
-    const sim::CameraConfig& camera, double free_ahead_m, uint64_t seed) {
-  std::vector<train::TrainingSequence> out;
-  for (size_t e = 0; e < episodes.size(); ++e) {
-    const auto scene = sim::load_scene(episodes[e].scene_id);
-    for (const sim::AgentState& state :
-         sim::random_free_poses(*scene, kPosesPerEpisode, sim::derive_seed(seed, e))) {
-      Image rgb;
-      DepthImage depth;
-      scene->renderer.render(state, camera, &rgb, &depth);
-      train::TrainingSequence s;
-      s.image_rows = vision.encode(rgb);
-      s.tokens.assign(static_cast<size_t>(vision.tokens_per_frame()), -1);
-      s.tokens.insert(s.tokens.end(), text_after_frame.begin(), text_after_frame.end());
-      s.label_positions = {static_cast<int>(s.tokens.size()) - 1};
-      s.labels = {builder.action_token(free_space_action(depth, camera, free_ahead_m))};
       out.push_back(std::move(s));
     }
   }
@@ -245,21 +193,19 @@ int main(int argc, char** argv) {
       auto episodes = eval::read_episodes(path).episodes;
       episodes.resize(std::min<size_t>(episodes.size(), static_cast<size_t>(count)));
       if (episodes.empty()) throw Error(std::string(path) + ": no episodes");
-      // One expert episode gives the free-space probe its text; its poses need no rollout.
-      const std::vector<eval::Episode> rolled(episodes.begin(),
-                                              free_space ? episodes.begin() + 1 : episodes.end());
+      if (free_space) {
+        train::FreeSpaceOptions poses;
+        poses.free_ahead_m = free_ahead_m;
+        poses.seed = seed;
+        return train::free_space_sequences(episodes, *vision, builder, rollout.camera, poses,
+                                           false);
+      }
       std::vector<train::TrainingSequence> windows;
-      train::collect_windows(rolled, *vision, nullptr, expert, builder, rollout, path, true,
+      train::collect_windows(episodes, *vision, nullptr, expert, builder, rollout, path, true,
                              &windows);
-      auto openings = latest_frame_sequences(windows, builder.candidate_tokens().back(),
-                                             vision->tokens_per_frame(),
-                                             static_cast<size_t>(llm->embedding_dim()));
-      if (!free_space) return openings;
-      if (openings.empty()) throw Error(std::string(path) + ": no chunk opening to take text from");
-      const auto& t = openings.front().tokens;
-      const std::vector<int32_t> text_after_frame(t.begin() + vision->tokens_per_frame(), t.end());
-      return free_space_sequences(episodes, *vision, builder, text_after_frame, rollout.camera,
-                                  free_ahead_m, seed);
+      return latest_frame_sequences(windows, builder.candidate_tokens().back(),
+                                    vision->tokens_per_frame(),
+                                    static_cast<size_t>(llm->embedding_dim()));
     };
     const auto train_set = sequences_of(argv[3], n_train, 1);
     const auto val_set = sequences_of(argv[4], n_val, 2);

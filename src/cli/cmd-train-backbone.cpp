@@ -45,6 +45,16 @@ void add_train_backbone_command(CLI::App& app) {
                   "would miss) counts in the loss")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
+  cmd->add_option("--free-space-poses", o->free_space_poses,
+                  "round 0: also this many single frames per expert episode, at random free "
+                  "poses of its house, labelled forward when the way ahead is free, else the "
+                  "turn towards the more open half (0 = none)")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
+  cmd->add_option("--free-space-metres", o->free_space_metres,
+                  "how far ahead the way must be free for a free-space frame's forward label")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   cmd->add_option("--lr", o->learning_rate, "AdamW peak learning rate")->capture_default_str();
   cmd->add_option("--lr-schedule", *schedule,
                   "per round: constant, or cosine (down to a tenth of --lr at the round's end)")

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "common/atomic-file.h"
@@ -27,6 +28,9 @@ using Clock = std::chrono::steady_clock;
 struct Progress {
   int round = 0;        // the round being trained
   int epochs_done = 0;  // of that round
+  // The size of the data those epochs trained on (a resume must collect the same); -1: not
+  // recorded (no epoch done yet, or a state.json from before this field).
+  int64_t sequences = -1;
 };
 
 Progress read_progress(const std::string& path) {
@@ -36,6 +40,7 @@ Progress read_progress(const std::string& path) {
     const auto j = nlohmann::json::parse(read_file(path));
     p.round = j.at("round").get<int>();
     p.epochs_done = j.at("epochs_done").get<int>();
+    if (j.contains("sequences")) p.sequences = j.at("sequences").get<int64_t>();
   } catch (const nlohmann::json::exception& e) {
     throw Error(path + ": " + e.what() + " (expected {\"round\": N, \"epochs_done\": N})");
   }
@@ -43,8 +48,9 @@ Progress read_progress(const std::string& path) {
 }
 
 void write_progress(const std::string& path, const Progress& p) {
-  write_file_atomic(
-      path, nlohmann::json{{"round", p.round}, {"epochs_done", p.epochs_done}}.dump() + "\n");
+  nlohmann::json j{{"round", p.round}, {"epochs_done", p.epochs_done}};
+  if (p.sequences >= 0) j["sequences"] = p.sequences;
+  write_file_atomic(path, j.dump() + "\n");
 }
 
 void append_curve(const std::string& path, const nlohmann::json& line) {
@@ -82,14 +88,28 @@ std::string round_dir(const std::string& out, int round) {
   return (fs::path(out) / ("round-" + std::to_string(round))).string();
 }
 
-// The trained pair and the recipe, from the last round.
-int finish(const ImitationRunOptions& o, Clock::time_point start) {
-  const std::string last = round_dir(o.out_dir, o.rounds - 1);
-  fs::copy_file(last + "/llm.gguf", fs::path(o.out_dir) / "llm.gguf",
-                fs::copy_options::overwrite_existing);
-  fs::copy_file(o.vision, fs::path(o.out_dir) / "vision.gguf",
-                fs::copy_options::overwrite_existing);
-  const nlohmann::json recipe{
+// recipe.json: one entry per command that started training, so a run grown over several
+// commands (raising --rounds, resuming) records each with its options; an entry is written
+// when training starts and completed when the command finishes. A file from before the list
+// becomes its first entry.
+nlohmann::json read_invocations(const std::string& path) {
+  if (!fs::exists(path)) return nlohmann::json::array();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(read_file(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path + ": " + e.what() + " (expected the recipe this command writes)");
+  }
+  if (!j.is_object()) throw Error(path + ": expected a JSON object");
+  if (!j.contains("invocations")) return nlohmann::json::array({j});
+  if (!j["invocations"].is_array()) throw Error(path + ": \"invocations\" must be a list");
+  return j["invocations"];
+}
+
+// `wall_s` < 0: the command has not finished.
+nlohmann::json invocation_json(const ImitationRunOptions& o, const Progress& resumed_from,
+                               double wall_s) {
+  return {
       {"init", o.init_llm},
       {"vision", o.vision},
       {"episodes", o.episodes_path},
@@ -104,6 +124,8 @@ int finish(const ImitationRunOptions& o, Clock::time_point start) {
       {"expert_takeover", o.expert_takeover},
       {"expert_tolerance", o.expert_tolerance},
       {"keyframe_weight", o.keyframe_weight},
+      {"free_space_poses", o.free_space_poses},
+      {"free_space_metres", o.free_space_metres},
       {"lr", o.learning_rate},
       {"lr_schedule", o.cosine_decay ? "cosine" : "constant"},
       {"warmup_steps", o.warmup_steps},
@@ -112,9 +134,22 @@ int finish(const ImitationRunOptions& o, Clock::time_point start) {
       {"threads", o.threads},
       {"camera",
        {{"width", o.camera.width}, {"height", o.camera.height}, {"hfov_deg", o.camera.hfov_deg}}},
-      {"wall_s_this_run", std::chrono::duration<double>(Clock::now() - start).count()}};
-  write_file_atomic((fs::path(o.out_dir) / "recipe.json").string(), recipe.dump(2) + "\n");
-  return 0;
+      {"resumed_from", {{"round", resumed_from.round}, {"epochs_done", resumed_from.epochs_done}}},
+      {"finished", wall_s >= 0},
+      {"wall_s", wall_s >= 0 ? nlohmann::json(wall_s) : nlohmann::json()}};
+}
+
+// The trained pair: the last round's LLM and the frozen vision.
+void copy_trained_pair(const ImitationRunOptions& o) {
+  const std::string last = round_dir(o.out_dir, o.rounds - 1);
+  fs::copy_file(last + "/llm.gguf", fs::path(o.out_dir) / "llm.gguf",
+                fs::copy_options::overwrite_existing);
+  fs::copy_file(o.vision, fs::path(o.out_dir) / "vision.gguf",
+                fs::copy_options::overwrite_existing);
+}
+
+void write_recipe(const std::string& path, const nlohmann::json& invocations) {
+  write_file_atomic(path, nlohmann::json{{"invocations", invocations}}.dump(2) + "\n");
 }
 
 }  // namespace
@@ -130,14 +165,25 @@ int run_imitation(const ImitationRunOptions& o) {
   if (!(o.expert_takeover >= 0.0 && o.expert_takeover <= 1.0))
     throw Error("train-backbone: --expert-takeover " + std::to_string(o.expert_takeover) +
                 ", expected a probability in 0..1");
+  if (o.free_space_poses < 0)
+    throw Error("train-backbone: --free-space-poses " + std::to_string(o.free_space_poses) +
+                ", expected >= 0");
+  if (!(o.free_space_metres > 0))
+    throw Error("train-backbone: --free-space-metres " + std::to_string(o.free_space_metres) +
+                ", expected > 0");
   const auto start = Clock::now();
   make_directories(o.out_dir);
   const std::string state_path = (fs::path(o.out_dir) / "state.json").string();
   const std::string checkpoint_path = (fs::path(o.out_dir) / "checkpoint.gguf").string();
   const std::string curve_path = (fs::path(o.out_dir) / "curve.jsonl").string();
   const Progress resume = read_progress(state_path);
+  const std::string recipe_path = (fs::path(o.out_dir) / "recipe.json").string();
+  nlohmann::json invocations = read_invocations(recipe_path);  // a bad file fails here
 
-  if (resume.round >= o.rounds) return finish(o, start);
+  if (resume.round >= o.rounds) {  // finished: nothing to train, the recipe stays as it is
+    copy_trained_pair(o);
+    return 0;
+  }
 
   RuntimeOptions runtime;
   runtime.threads = o.threads;
@@ -174,6 +220,8 @@ int run_imitation(const ImitationRunOptions& o) {
                     o.progress, &held_out);
   }
 
+  invocations.push_back(invocation_json(o, resume, -1));
+  write_recipe(recipe_path, invocations);
   std::vector<TrainingSequence> data;
   for (int round = 0; round < o.rounds; ++round) {
     const auto episodes = round_episodes(train_set, round, o);
@@ -195,9 +243,32 @@ int run_imitation(const ImitationRunOptions& o) {
     const auto collected = collect_windows(
         episodes, *vision, student.get(), round_expert, builder, round_rollout,
         "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress, &data);
+    size_t free_space_frames = 0;
+    if (round == 0 && o.free_space_poses > 0) {
+      FreeSpaceOptions free_space;
+      free_space.poses_per_episode = o.free_space_poses;
+      free_space.free_ahead_m = o.free_space_metres;
+      free_space.seed = o.seed;
+      auto frames =
+          free_space_sequences(episodes, *vision, builder, o.camera, free_space, o.progress);
+      free_space_frames = frames.size();
+      data.insert(data.end(), std::make_move_iterator(frames.begin()),
+                  std::make_move_iterator(frames.end()));
+    }
     if (round < resume.round) continue;
-    if (round > resume.round || resume.epochs_done == 0)
-      append_curve(curve_path, {{"round", round}, {"collect", collect_json(collected)}});
+    if (round == resume.round && resume.sequences >= 0 &&
+        static_cast<int64_t>(data.size()) != resume.sequences)
+      throw Error(state_path + ": round " + std::to_string(round) + " was trained on " +
+                  std::to_string(resume.sequences) + " sequences, this command collects " +
+                  std::to_string(data.size()) +
+                  " (resume with the same --expert-episodes, --on-policy-episodes, "
+                  "--rollout-steps, --expert-takeover, --expert-tolerance, --free-space-poses, "
+                  "--free-space-metres and --seed)");
+    if (round > resume.round || resume.epochs_done == 0) {
+      auto collect = collect_json(collected);
+      if (round == 0) collect["free_space_frames"] = free_space_frames;
+      append_curve(curve_path, {{"round", round}, {"collect", collect}});
+    }
 
     const int epochs = round > 0 && o.on_policy_epochs > 0 ? o.on_policy_epochs : o.epochs;
     const int first_epoch = round == resume.round ? resume.epochs_done : 0;
@@ -230,7 +301,7 @@ int run_imitation(const ImitationRunOptions& o) {
         line["val_keyframe_accuracy"] = v.keyframe_accuracy;
       }
       trainer->save_checkpoint(checkpoint_path);
-      write_progress(state_path, {round, epoch + 1});
+      write_progress(state_path, {round, epoch + 1, static_cast<int64_t>(data.size())});
       append_curve(curve_path, line);
     }
 
@@ -262,7 +333,11 @@ int run_imitation(const ImitationRunOptions& o) {
     write_progress(state_path, {round + 1, 0});
   }
 
-  return finish(o, start);
+  copy_trained_pair(o);
+  invocations.back() =
+      invocation_json(o, resume, std::chrono::duration<double>(Clock::now() - start).count());
+  write_recipe(recipe_path, invocations);
+  return 0;
 }
 
 }  // namespace edgevln::train

@@ -6,12 +6,14 @@
 //
 // Output directory: state.json (progress), checkpoint.gguf (trainer state), curve.jsonl (one
 // line per epoch and per round evaluation), round-K/llm.gguf and round-K/val/ (evaluation
-// results), and at the end llm.gguf + vision.gguf (the trained pair) and recipe.json.
+// results), llm.gguf + vision.gguf (the trained pair) at the end, and recipe.json (one entry
+// per command that trained, with its options).
 #pragma once
 
 #include <cstdint>
 #include <string>
 
+#include "train/free-space-frames.h"
 #include "train/reference-model.h"
 #include "train/rollout-recorder.h"
 
@@ -34,7 +36,11 @@ struct ImitationRunOptions {
   // The expert's heading tolerance in turns (sim::FollowerConfig::tolerance_turns), for every
   // label and expert step of the run, the held-out windows included.
   double expert_tolerance = 0.5;
-  int keyframe_weight = 1;      // TrainerOptions::keyframe_weight
+  int keyframe_weight = 1;  // TrainerOptions::keyframe_weight
+  // Round 0 adds this many free-space frames (train/free-space-frames.h) per expert episode,
+  // each a sequence of its own, kept in every later round; 0 = none. Seeded by `seed`.
+  int free_space_poses = 0;
+  double free_space_metres = FreeSpaceOptions{}.free_ahead_m;
   float learning_rate = 1e-3f;  // the peak, per round
   bool cosine_decay = false;    // per round: down to a tenth of the peak at its last step
   int warmup_steps = 0;         // per round: linear warm-up

@@ -1,6 +1,6 @@
 // One training example for the backbone: a whole StreamVLN window exactly as the driver feeds
-// it to the LLM (prompt text, image rows, every turn and answer), flattened to positions, with
-// the answer tokens the expert wants at some of them.
+// it to the LLM (prompt text, image rows, every turn and answer), or a single frame's turn of
+// an auxiliary task, flattened to positions, with the answer tokens wanted at some of them.
 #pragma once
 
 #include <cstdint>

@@ -45,6 +45,33 @@ std::vector<int32_t> WindowSequenceBuilder::candidate_tokens() const {
   return ids;
 }
 
+void WindowSequenceBuilder::append_segments(TrainingSequence& seq,
+                                            const std::vector<Segment>& segments) const {
+  const size_t dim = static_cast<size_t>(llm_.embedding_dim());
+  for (const Segment& s : segments) {
+    if (s.is_text()) {
+      append_tokens(seq, s.tokens.empty() ? llm_.tokenize(s.text) : s.tokens);
+      continue;
+    }
+    if (s.embeddings.size() % dim != 0)
+      throw Error("train: an image block of " + std::to_string(s.embeddings.size()) +
+                  " floats, expected a multiple of the LLM width " + std::to_string(dim));
+    seq.tokens.insert(seq.tokens.end(), s.embeddings.size() / dim, -1);
+    seq.image_rows.insert(seq.image_rows.end(), s.embeddings.begin(), s.embeddings.end());
+  }
+}
+
+TrainingSequence WindowSequenceBuilder::frame_turn(std::vector<float> embedding,
+                                                   Action action) const {
+  TrainingSequence seq;
+  append_segments(seq, later_turn(std::move(embedding), false, streamvln_image_phrases()[0]));
+  append_tokens(seq, decoder_.header());
+  // Not a keyframe: --keyframe-weight weights what the action history in a window predicts
+  // badly, and a lone frame has no history.
+  label_next(seq, action_token(action), false);
+  return seq;
+}
+
 std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode& episode) const {
   const std::string phrase = streamvln_image_phrases()[0];
   const size_t dim = static_cast<size_t>(llm_.embedding_dim());
@@ -56,17 +83,7 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
     TrainingSequence& seq = windows.back();
     if (pending_end) seq.tokens.push_back(decoder_.end_token());
     pending_end = false;
-    for (const Segment& s : segments) {
-      if (s.is_text()) {
-        append_tokens(seq, s.tokens.empty() ? llm_.tokenize(s.text) : s.tokens);
-        continue;
-      }
-      if (s.embeddings.size() % dim != 0)
-        throw Error("train: an image block of " + std::to_string(s.embeddings.size()) +
-                    " floats, expected a multiple of the LLM width " + std::to_string(dim));
-      seq.tokens.insert(seq.tokens.end(), s.embeddings.size() / dim, -1);
-      seq.image_rows.insert(seq.image_rows.end(), s.embeddings.begin(), s.embeddings.end());
-    }
+    append_segments(seq, segments);
   };
 
   for (int t = 0; t < static_cast<int>(steps.size()); ++t) {

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "common/atomic-file.h"
@@ -53,6 +54,7 @@ train::ImitationRunOptions small_run(const RunFiles& f, const std::string& out) 
   o.expert_takeover = 0.5;
   o.keyframe_weight = 3;
   o.expert_tolerance = 0.75;
+  o.free_space_poses = 3;
   o.cosine_decay = true;
   o.warmup_steps = 1;
   o.threads = 1;
@@ -82,6 +84,7 @@ TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
   const auto after_first = lines(out + "/curve.jsonl");
   ASSERT_EQ(after_first.size(), 3u);  // collect, epoch, closed-loop evaluation
   EXPECT_NE(after_first[0].find("\"success_rate\":1.0"), std::string::npos) << after_first[0];
+  EXPECT_NE(after_first[0].find("\"free_space_frames\":6"), std::string::npos) << after_first[0];
   EXPECT_NE(after_first[1].find("\"val_keyframe_accuracy\""), std::string::npos) << after_first[1];
 
   ASSERT_EQ(train::run_imitation(small_run(f, out)), 0);
@@ -90,19 +93,101 @@ TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
   for (size_t i = 0; i < after_first.size(); ++i) EXPECT_EQ(after_second[i], after_first[i]);
   EXPECT_NE(after_second[3].find("\"round\":1"), std::string::npos);
   EXPECT_NE(after_second[3].find("\"expert_takeovers\""), std::string::npos) << after_second[3];
+  // The resumed command rebuilt round 0's data, frames included: round 1 trains on all of it.
+  const auto field = [&](size_t line, const char* key, const char* name) {
+    return nlohmann::json::parse(after_second[line]).at(key).at(name).get<size_t>();
+  };
+  const size_t round0_windows = field(0, "collect", "windows");
+  const size_t round1_windows = field(3, "collect", "windows");
+  EXPECT_EQ(nlohmann::json::parse(after_second[1]).at("sequences"), round0_windows + 6);
+  EXPECT_EQ(nlohmann::json::parse(after_second[4]).at("sequences"),
+            round0_windows + 6 + round1_windows);
   for (const char* name : {"llm.gguf", "vision.gguf", "recipe.json", "checkpoint.gguf",
                            "round-0/llm.gguf", "round-1/llm.gguf", "round-1/val/results.jsonl"})
     EXPECT_TRUE(fs::exists(out + "/" + name)) << name;
   EXPECT_EQ(read_file(out + "/llm.gguf"), read_file(out + "/round-1/llm.gguf"));
+  // The recipe has one entry per command that trained: rounds 1 from the start, then 2
+  // resumed at round 1.
   const std::string recipe = read_file(out + "/recipe.json");
-  EXPECT_NE(recipe.find("\"keyframe_weight\": 3"), std::string::npos) << recipe;
-  EXPECT_NE(recipe.find("\"expert_tolerance\": 0.75"), std::string::npos) << recipe;
+  const auto invocations = nlohmann::json::parse(recipe).at("invocations");
+  ASSERT_EQ(invocations.size(), 2u) << recipe;
+  EXPECT_EQ(invocations[0].at("finished"), true);
+  EXPECT_TRUE(invocations[0].at("wall_s").is_number());
+  EXPECT_EQ(invocations[0].at("rounds"), 1);
+  EXPECT_EQ(invocations[0].at("resumed_from").at("round"), 0);
+  EXPECT_EQ(invocations[1].at("rounds"), 2);
+  EXPECT_EQ(invocations[1].at("resumed_from").at("round"), 1);
+  EXPECT_EQ(invocations[1].at("keyframe_weight"), 3);
+  EXPECT_EQ(invocations[1].at("expert_tolerance"), 0.75);
+  EXPECT_EQ(invocations[1].at("free_space_poses"), 3);
+  EXPECT_EQ(invocations[1].at("lr_schedule"), "cosine");
 
   // A finished run asked again does nothing new.
   const std::string model = read_file(out + "/llm.gguf");
   ASSERT_EQ(train::run_imitation(small_run(f, out)), 0);
   EXPECT_EQ(lines(out + "/curve.jsonl"), after_second);
   EXPECT_EQ(read_file(out + "/llm.gguf"), model);
+  EXPECT_EQ(read_file(out + "/recipe.json"), recipe);
+}
+
+TEST(ImitationRun, AnEarlierRecipeIsKeptAndABadOneRefused) {
+  const RunFiles f = run_files();
+  const std::string out = test::scratch_dir("imitation-recipe");
+  fs::remove_all(out);
+  fs::create_directories(out);
+  // A recipe from before the list: one object of options.
+  write_file_atomic(out + "/recipe.json", "{\"rounds\": 1, \"lr\": 0.001}\n");
+  auto o = small_run(f, out);
+  o.rounds = 1;
+  ASSERT_EQ(train::run_imitation(o), 0);
+  const auto invocations = nlohmann::json::parse(read_file(out + "/recipe.json")).at("invocations");
+  ASSERT_EQ(invocations.size(), 2u);
+  EXPECT_EQ(invocations[0], nlohmann::json::parse("{\"rounds\": 1, \"lr\": 0.001}"));
+  EXPECT_EQ(invocations[1].at("rounds"), 1);
+
+  // A recipe that is not JSON stops the run before it trains, and stays as it was.
+  fs::remove_all(out);
+  fs::create_directories(out);
+  write_file_atomic(out + "/recipe.json", "not json");
+  try {
+    train::run_imitation(o);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("recipe.json"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_file(out + "/recipe.json"), "not json");
+  EXPECT_FALSE(fs::exists(out + "/checkpoint.gguf"));
+}
+
+TEST(ImitationRun, AResumeThatCollectsOtherDataIsRefused) {
+  const RunFiles f = run_files();
+  const std::string out = test::scratch_dir("imitation-other-data");
+  fs::remove_all(out);
+  auto o = small_run(f, out);
+  o.rounds = 1;
+  ASSERT_EQ(train::run_imitation(o), 0);
+  // As if the command had stopped after epoch 1 of 2 of round 0, then resumed with fewer frames.
+  const auto collect = nlohmann::json::parse(lines(out + "/curve.jsonl")[0]).at("collect");
+  const std::string state = nlohmann::json{
+      {"round", 0},
+      {"epochs_done", 1},
+      {"sequences", collect.at("windows").get<int>() +
+                        6}}.dump();
+  write_file_atomic(out + "/state.json", state);
+  const std::string checkpoint = read_file(out + "/checkpoint.gguf");
+  o.epochs = 2;
+  o.free_space_poses = 2;
+  try {
+    train::run_imitation(o);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("state.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--free-space-poses"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_file(out + "/state.json"), state);
+  EXPECT_EQ(read_file(out + "/checkpoint.gguf"), checkpoint);
+  o.free_space_poses = 3;  // the same data: it resumes
+  EXPECT_EQ(train::run_imitation(o), 0);
 }
 
 TEST(ImitationRun, BadInputNamesTheProblem) {
@@ -125,6 +210,14 @@ TEST(ImitationRun, BadInputNamesTheProblem) {
   o.warmup_steps = -1;
   EXPECT_THROW(train::run_imitation(o), Error);
   o.warmup_steps = 0;
+  o.free_space_metres = 0;
+  try {
+    train::run_imitation(o);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--free-space-metres"), std::string::npos) << e.what();
+  }
+  o.free_space_metres = 2.5;
   o.expert_tolerance = 0.25;
   try {
     train::run_imitation(o);

@@ -1,5 +1,6 @@
 // Shared fixtures of the trainer tests: the micro backbone with F32 weights (so that llama.cpp
-// and the training graph run on identical numbers) and StreamVLN-like synthetic sequences.
+// and the training graph run on identical numbers), procedural episodes in memory and
+// StreamVLN-like synthetic sequences.
 #pragma once
 
 #include <cstdint>
@@ -7,10 +8,22 @@
 #include <vector>
 
 #include "common/splitmix64.h"
+#include "eval/episode-generator.h"
 #include "test-support.h"
 #include "train/training-sequence.h"
 
 namespace edgevln::test {
+
+// `count` procedural episodes of `split`, in memory.
+inline eval::EpisodeSet generated_episodes(const std::string& split, int count, uint64_t seed) {
+  eval::EpisodesOptions g;
+  g.split = split;
+  g.count = count;
+  g.seed = seed;
+  g.progress = false;
+  eval::GroundTruthMap gt;
+  return eval::generate_episodes(g, &gt);
+}
 
 // ↑ ← → STOP <|im_end|>: what the answer grammar lets the driver emit.
 inline const std::vector<int32_t> kAnswerTokens = {76286, 71858, 51018, 50669, 151645};

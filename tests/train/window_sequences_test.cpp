@@ -6,10 +6,10 @@
 
 #include <algorithm>
 
-#include "eval/episode-generator.h"
 #include "eval/evaluator.h"
 #include "test-support.h"
 #include "train/rollout-recorder.h"
+#include "train/train-fixtures.h"
 #include "train/window-sequences.h"
 
 using namespace edgevln;
@@ -90,13 +90,7 @@ struct Rollout {
 
 // A val_unseen episode long enough for three windows, rendered small.
 Rollout long_episode() {
-  eval::EpisodesOptions g;
-  g.split = "val_unseen";
-  g.count = 40;
-  g.seed = 3;
-  g.progress = false;
-  eval::GroundTruthMap gt;
-  const auto set = eval::generate_episodes(g, &gt);
+  const auto set = test::generated_episodes("val_unseen", 40, 3);
   Rollout r;
   r.episode = set.episodes.front();
   for (const auto& e : set.episodes)
@@ -150,6 +144,28 @@ TEST(WindowSequences, EqualWhatTheDriverFeedsTheModel) {
       ++labelled;
     }
   EXPECT_GE(labelled, recorded.steps.size());  // one per step, plus the chunk ends
+
+  // A frame turn (the auxiliary tasks' single frame) is the driver's later turn for that frame:
+  // the tokens and rows it fed between the first chunk's <|im_end|> and the second answer.
+  ASSERT_TRUE(recorded.steps[4].call) << "chunks are 4 actions";
+  const auto turn = builder.frame_turn(recorded.steps[4].embedding, Action::TurnLeft);
+  EXPECT_EQ(turn.labels, std::vector<int32_t>{builder.action_token(Action::TurnLeft)});
+  ASSERT_EQ(turn.label_positions, std::vector<int>{static_cast<int>(turn.tokens.size()) - 1});
+  ASSERT_GT(built[0].label_positions.size(), 5u);
+  const int answer = built[0].label_positions[5];  // after 4 actions and <|im_end|>
+  const int turn_length = static_cast<int>(turn.tokens.size());
+  ASSERT_GE(answer + 1, turn_length);
+  const std::vector<int32_t> fed_turn(fed[0].tokens.begin() + (answer + 1 - turn_length),
+                                      fed[0].tokens.begin() + (answer + 1));
+  EXPECT_EQ(fed_turn, turn.tokens);
+  const auto rows_before =
+      std::count(fed[0].tokens.begin(), fed[0].tokens.begin() + (answer + 1), -1);
+  const auto end = static_cast<std::ptrdiff_t>(rows_before) * llm.embedding_dim();
+  const auto length = static_cast<std::ptrdiff_t>(turn.image_rows.size());
+  ASSERT_GE(end, length);
+  const std::vector<float> fed_rows(fed[0].image_rows.begin() + (end - length),
+                                    fed[0].image_rows.begin() + end);
+  EXPECT_EQ(fed_rows, turn.image_rows);
 }
 
 TEST(WindowSequences, ExpertRolloutTeachesItsOwnChunks) {
