@@ -32,6 +32,9 @@ void add_synth_command(CLI::App& app) {
                   "standard deviation of the LLM's random matrices")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  cmd->add_flag("--llm-local-heads", opts->llm_local_heads,
+                "the first KV group of every LLM layer starts attending to the latest ~20 "
+                "positions (docs/training.md)");
   auto* position_std =
       cmd->add_option("--vision-position-std", opts->vision_position_std,
                       "standard deviation of the vision tower's position embedding")

@@ -34,6 +34,11 @@ void add_train_backbone_command(CLI::App& app) {
                   "boundary, for the rest of the episode")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd->add_option("--expert-noise", o->expert_noise,
+                  "every round: probability that an expert step executes a random other action, "
+                  "its label staying the expert's (DART)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   cmd->add_option("--expert-tolerance", o->expert_tolerance,
                   "the expert turns when its target is more than this many turns (15 degrees) "
                   "off its heading: 0.5 aims closest but zigzags, 1 goes straighter")

@@ -19,6 +19,8 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->option_defaults()->group(kDriverOptionsGroup);
   cmd->add_option("--context", a.context, "KV cache tokens")->capture_default_str();
   cmd->add_option("--threads", a.threads, "CPU threads (0 = all)");
+  cmd->add_flag("--exact-attention", a.exact_attention,
+                "F32 KV cache, no flash attention (as training computes; slower)");
   cmd->add_flag("--vision-gpu", a.vision_gpu, "run the vision tower on the GPU backend");
   cmd->add_flag("--no-repack", a.no_repack,
                 "CPU: keep weights only in the mapped file (no repacked copy; slower matmuls)");
@@ -89,6 +91,7 @@ LoadedBackbone load_models(const ModelArgs& a) {
   LanguageModel::Options llm_options;
   llm_options.context = a.context;
   llm_options.tap_layer = a.driver.tap_layer;
+  llm_options.exact_attention = a.exact_attention;
   LoadedBackbone b;
   b.llm = LanguageModel::load(a.model, llm_options, runtime);
   b.vision = VisionEncoder::load(a.vision, runtime);

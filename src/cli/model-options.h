@@ -15,7 +15,7 @@ struct ModelArgs {
   std::string model, vision;
   std::string strategy = "fast";
   int context = 4096, threads = 0, gpu_layers = 0;
-  bool vision_gpu = false, no_prune = false, no_repack = false;
+  bool vision_gpu = false, no_prune = false, no_repack = false, exact_attention = false;
   DriverOptions driver;
 };
 

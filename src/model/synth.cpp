@@ -8,6 +8,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -73,6 +74,9 @@ struct TensorPlan {
   Init init;
   float stddev;
   std::function<float(int64_t)> value = {};  // Explicit: the element at this flat index
+  // Uniform: the elements this gives a value for are written with it instead of their draw;
+  // every element still draws, so the others equal the plain init's.
+  std::function<std::optional<float>(int64_t)> fixed = {};
 };
 
 void write_tensors(GgufWriter& writer, const std::vector<TensorPlan>& plan, uint64_t seed,
@@ -93,11 +97,15 @@ void write_tensors(GgufWriter& writer, const std::vector<TensorPlan>& plan, uint
     for (int64_t r0 = 0; r0 < nrows; r0 += chunk_rows) {
       const int64_t n = std::min(chunk_rows, nrows - r0);
       rows.resize(static_cast<size_t>(n * n_per_row));
-      for (size_t i = 0; i < rows.size(); ++i)
+      for (size_t i = 0; i < rows.size(); ++i) {
+        const int64_t at = r0 * n_per_row + static_cast<int64_t>(i);
         rows[i] = t.init == Init::Ones       ? 1.0f
                   : t.init == Init::Zeros    ? 0.0f
-                  : t.init == Init::Explicit ? t.value(r0 * n_per_row + static_cast<int64_t>(i))
+                  : t.init == Init::Explicit ? t.value(at)
                                              : amplitude * rng.uniform_symmetric();
+        if (t.fixed)
+          if (const auto v = t.fixed(at)) rows[i] = *v;
+      }
       const auto bytes = encode_rows(t.type, rows.data(), n, n_per_row);
       writer.write_tensor_part(bytes.data(), bytes.size());
     }
@@ -116,6 +124,7 @@ std::string recipe(const SynthOptions& o, const std::string& part) {
          ";vision_layers=" + std::to_string(o.vision_layers) + (o.tied_output ? ";tied" : "") +
          (part == "llm" && o.llm_init_std != 0.02f ? ";std=" + std::to_string(o.llm_init_std)
                                                    : "") +
+         (part == "llm" && o.llm_local_heads ? ";local_heads" : "") +
          (part != "llm" && o.vision_position_std != 0.5f && o.vision_init == VisionInit::Random
               ? ";position_std=" + std::to_string(o.vision_position_std)
               : "") +
@@ -166,6 +175,54 @@ VisionConfig vision_config(const VisionShape& s) {
   return c;
 }
 
+bool ends_with(const std::string& text, const std::string& suffix) {
+  return text.size() >= suffix.size() &&
+         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// Local heads. Qwen2 rotates query and key dimension pairs (i, i + d/2) of a head by
+// position x angle theta_i = base^(-2i/d) (NeoX layout) after adding the biases. With the
+// weights of pair i zero and biases (b, 0) in it, for the query and the key, every query-key
+// logit gains (b^2 / sqrt(d)) cos(theta_i * distance), whatever the tokens: with theta_i small
+// enough that the cosine falls over every distance a window spans (kLocalReach), that is
+// A cos(theta_i x) ~ A - A theta_i^2 x^2 / 2, a Gaussian weighting of width
+// 1 / (theta_i sqrt(A)) = kLocalSpan positions in distance x. Training may grow the pair's
+// weights back.
+constexpr double kLocalSpan = 20, kLocalReach = 768;
+
+void make_local_heads(std::vector<TensorPlan>& plan, const LlmShape& s, double rope_theta) {
+  const int64_t e = s.embd, d = e / s.heads, group = s.heads / s.kv_heads;
+  int64_t pair = 0;
+  auto angle = [&](int64_t i) {
+    return std::pow(rope_theta, -2.0 * static_cast<double>(i) / static_cast<double>(d));
+  };
+  while (pair + 1 < d / 2 && std::acos(-1.0) / angle(pair) < kLocalReach) ++pair;
+  const double amplitude = 1.0 / std::pow(angle(pair) * kLocalSpan, 2);
+  const auto b = static_cast<float>(std::sqrt(amplitude * std::sqrt(static_cast<double>(d))));
+  // Output row r of a projection: query heads [0, group) read KV head 0.
+  auto in_pair = [=](int64_t r, int64_t heads) {
+    return r < heads * d && (r % d == pair || r % d == pair + d / 2);
+  };
+  using Fixed = std::function<std::optional<float>(int64_t)>;
+  auto bias = [=](int64_t heads) -> Fixed {
+    return [=](int64_t r) -> std::optional<float> {
+      if (!in_pair(r, heads)) return std::nullopt;
+      return r % d == pair ? b : 0.0f;
+    };
+  };
+  auto weight = [=](int64_t heads) -> Fixed {  // ggml layout [input, output]
+    return [=](int64_t i) -> std::optional<float> {
+      return in_pair(i / e, heads) ? std::optional<float>(0.0f) : std::nullopt;
+    };
+  };
+  for (auto& t : plan) {
+    if (ends_with(t.name, "attn_q.bias")) t.fixed = bias(group);
+    if (ends_with(t.name, "attn_k.bias")) t.fixed = bias(1);
+    if (ends_with(t.name, "attn_q.weight")) t.fixed = weight(group);
+    if (ends_with(t.name, "attn_k.weight")) t.fixed = weight(1);
+  }
+}
+
 void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o,
                const ProgressFn& progress) {
   GgufWriter writer(path);
@@ -195,6 +252,7 @@ void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o
   }
   plan.push_back({"output_norm.weight", GGML_TYPE_F32, {e}, Init::Ones, 0});
   if (!o.tied_output) plan.push_back({"output.weight", w, {e, v}, Init::Uniform, std_w});
+  if (o.llm_local_heads) make_local_heads(plan, s, llm_config(s).rope_theta);
   write_tensors(writer, plan, o.seed, progress);
 }
 
@@ -231,11 +289,6 @@ std::vector<TensorPlan> random_tower_plan(const VisionShape& s, const VisionConf
   plan.push_back({"mm.2.weight", t, {d, d}, Init::Uniform, fan_in(d)});
   plan.push_back({"mm.2.bias", GGML_TYPE_F32, {d}, Init::Uniform, 0.02f});
   return plan;
-}
-
-bool ends_with(const std::string& text, const std::string& suffix) {
-  return text.size() >= suffix.size() &&
-         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // The patch embedding of `features` DCT outputs (the rest zero): output o reads channel o % 3 at

@@ -28,6 +28,12 @@ struct SynthOptions {
   // inference tests; a model to be trained from scratch at small width learns faster from
   // about 1/sqrt(width), where attention is not uniform at the start.
   float llm_init_std = 0.02f;
+  // The first KV group of every LLM layer starts attending to the latest ~kLocalSpan positions
+  // (its query and key biases hold one constant in a slow RoPE frequency pair whose weights are
+  // zero, so their product falls with distance whatever the tokens). A StreamVLN window's answer
+  // then starts out reading the current frame, where uniform attention reads the average of
+  // all the window's frames. See synth.cpp.
+  bool llm_local_heads = false;
   // Standard deviation of the vision tower's position embedding (uniform); at 0.5 it is as
   // large as the patch content, and every frame's tokens share it.
   float vision_position_std = 0.5f;

@@ -81,6 +81,7 @@ nlohmann::json collect_json(const CollectionStats& c) {
           {"mean_steps", c.episodes ? static_cast<double>(c.steps) / c.episodes : 0.0},
           {"windows", c.windows},
           {"expert_takeovers", c.takeovers},
+          {"noisy_steps", c.noisy_steps},
           {"labels", c.labels}};
 }
 
@@ -123,6 +124,7 @@ nlohmann::json invocation_json(const ImitationRunOptions& o, const Progress& res
       {"on_policy_epochs", o.on_policy_epochs > 0 ? o.on_policy_epochs : o.epochs},
       {"expert_takeover", o.expert_takeover},
       {"expert_tolerance", o.expert_tolerance},
+      {"expert_noise", o.expert_noise},
       {"keyframe_weight", o.keyframe_weight},
       {"free_space_poses", o.free_space_poses},
       {"free_space_metres", o.free_space_metres},
@@ -164,6 +166,9 @@ int run_imitation(const ImitationRunOptions& o) {
   sim::check_tolerance_turns(o.expert_tolerance, "train-backbone: --expert-tolerance");
   if (!(o.expert_takeover >= 0.0 && o.expert_takeover <= 1.0))
     throw Error("train-backbone: --expert-takeover " + std::to_string(o.expert_takeover) +
+                ", expected a probability in 0..1");
+  if (!(o.expert_noise >= 0.0 && o.expert_noise <= 1.0))
+    throw Error("train-backbone: --expert-noise " + std::to_string(o.expert_noise) +
                 ", expected a probability in 0..1");
   if (o.free_space_poses < 0)
     throw Error("train-backbone: --free-space-poses " + std::to_string(o.free_space_poses) +
@@ -236,10 +241,9 @@ int run_imitation(const ImitationRunOptions& o) {
     eval::EvalOptions round_rollout = rollout;
     if (round > 0) round_rollout.max_steps = o.rollout_steps;  // the expert ends by itself
     ExpertOptions round_expert = expert;
-    if (round > 0) {
-      round_expert.takeover = o.expert_takeover;
-      round_expert.seed = o.seed + static_cast<uint64_t>(round);
-    }
+    round_expert.noise = o.expert_noise;
+    round_expert.seed = o.seed + static_cast<uint64_t>(round);
+    if (round > 0) round_expert.takeover = o.expert_takeover;
     const auto collected = collect_windows(
         episodes, *vision, student.get(), round_expert, builder, round_rollout,
         "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress, &data);
@@ -262,8 +266,8 @@ int run_imitation(const ImitationRunOptions& o) {
                   std::to_string(resume.sequences) + " sequences, this command collects " +
                   std::to_string(data.size()) +
                   " (resume with the same --expert-episodes, --on-policy-episodes, "
-                  "--rollout-steps, --expert-takeover, --expert-tolerance, --free-space-poses, "
-                  "--free-space-metres and --seed)");
+                  "--rollout-steps, --expert-takeover, --expert-noise, --expert-tolerance, "
+                  "--free-space-poses, --free-space-metres and --seed)");
     if (round > resume.round || resume.epochs_done == 0) {
       auto collect = collect_json(collected);
       if (round == 0) collect["free_space_frames"] = free_space_frames;

@@ -33,6 +33,9 @@ struct ImitationRunOptions {
   // On-policy rounds: the probability that the expert takes over at each window boundary, for
   // the rest of the episode (DAgger's policy mixture; see ExpertOptions).
   double expert_takeover = 0.0;
+  // Every round: the probability that an expert step executes another action while keeping the
+  // expert's label (DART's noise injection; see ExpertOptions). The held-out windows stay clean.
+  double expert_noise = 0.0;
   // The expert's heading tolerance in turns (sim::FollowerConfig::tolerance_turns), for every
   // label and expert step of the run, the held-out windows included.
   double expert_tolerance = 0.5;

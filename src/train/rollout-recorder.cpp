@@ -24,7 +24,16 @@ RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
   if (!(expert.takeover >= 0.0 && expert.takeover <= 1.0))
     throw Error("train: expert takeover probability " + std::to_string(expert.takeover) +
                 ", expected 0..1");
+  if (!(expert.noise >= 0.0 && expert.noise <= 1.0))
+    throw Error("train: expert noise probability " + std::to_string(expert.noise) +
+                ", expected 0..1");
 }
+
+namespace {
+double uniform01(uint64_t* state) {
+  return static_cast<double>(splitmix64(state) >> 11) * 0x1.0p-53;
+}
+}  // namespace
 
 void RolloutRecorder::reset(const eval::EpisodeContext& context) {
   expert_->reset(context);
@@ -34,16 +43,26 @@ void RolloutRecorder::reset(const eval::EpisodeContext& context) {
   episode_.instruction = context.episode.instruction_text;
   draws_ =
       expert_options_.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(episode_.episode_id));
+  noise_draws_ = draws_ ^ 0xA0761D6478BD642Full;
 }
 
 bool RolloutRecorder::expert_acts(int step) {
   if (!student_ || episode_.takeover_step >= 0) return true;
   if (step == 0 || step % schedule_.window_steps != 0 || expert_options_.takeover <= 0.0)
     return false;
-  const double u = static_cast<double>(splitmix64(&draws_) >> 11) * 0x1.0p-53;
-  if (u >= expert_options_.takeover) return false;
+  if (uniform01(&draws_) >= expert_options_.takeover) return false;
   episode_.takeover_step = step;
   return true;
+}
+
+Action RolloutRecorder::with_noise(Action expert) {
+  if (expert_options_.noise <= 0.0 || uniform01(&noise_draws_) >= expert_options_.noise)
+    return expert;
+  static const Action kMoves[] = {Action::Forward, Action::TurnLeft, Action::TurnRight};
+  std::vector<Action> others;
+  for (Action a : kMoves)
+    if (a != expert) others.push_back(a);
+  return others[splitmix64(&noise_draws_) % others.size()];
 }
 
 Action RolloutRecorder::act(const Observation& observation) {
@@ -53,7 +72,8 @@ Action RolloutRecorder::act(const Observation& observation) {
   if (expert_acts(step)) {
     const int since = step - std::max(episode_.takeover_step, 0);
     record.by_expert = true;
-    record.taken = record.expert;
+    record.taken = with_noise(record.expert);
+    episode_.noisy_steps += record.taken != record.expert ? 1 : 0;
     record.call = since % chunk_actions_ == 0;
   } else {
     StepResult result = student_->step(observation);
@@ -72,9 +92,10 @@ Action RolloutRecorder::act(const Observation& observation) {
 }
 
 RecordedEpisode RolloutRecorder::finish() {
-  // The expert's chunk is what it then did, padded with STOP when it stopped inside it (a
-  // trained model always answers full chunks; STOP repeats where the state no longer moves).
-  // Once the expert acts it acts to the end, so the steps after one of its calls are its own.
+  // The expert's chunk is what it then did (its noise included), padded with STOP when it stopped
+  // inside it (a trained model always answers full chunks; STOP repeats where the state no longer
+  // moves). Once the expert acts it acts to the end, so the steps after one of its calls are its
+  // own.
   auto& steps = episode_.steps;
   for (size_t t = 0; t < steps.size(); ++t) {
     if (!steps[t].call || !steps[t].by_expert) continue;

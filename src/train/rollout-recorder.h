@@ -36,6 +36,7 @@ struct RecordedEpisode {
   std::string instruction;
   std::vector<RecordedStep> steps;
   int takeover_step = -1;  // where the expert took over from the driver; -1: it did not
+  int noisy_steps = 0;     // expert steps that executed another action than its label
 };
 
 struct ExpertOptions {
@@ -47,6 +48,13 @@ struct ExpertOptions {
   double takeover = 0.0;
   uint64_t seed = 0;
   sim::FollowerConfig follower;  // how the expert steers, for its labels and its own steps
+  // DART's noise injection: at each of its own steps the expert executes, with this
+  // probability, a uniformly drawn other action (a move in place of STOP) while its label stays
+  // the expert's. The data then holds states off the expert's path (headed at walls, past the
+  // goal) with the expert's correction, and action histories that do not predict the next label,
+  // and, unlike on-policy rounds, it still reaches the goal. Draws are seeded by (seed, episode
+  // id).
+  double noise = 0.0;
 };
 
 class RolloutRecorder final : public eval::Agent {
@@ -65,12 +73,14 @@ class RolloutRecorder final : public eval::Agent {
 
  private:
   bool expert_acts(int step);  // draws the takeover at window boundaries
+  Action with_noise(Action expert);
 
   VisionEncoder& vision_;
   Driver* student_;
   int chunk_actions_;
   ExpertOptions expert_options_;
-  uint64_t draws_ = 0;  // this episode's takeover random state
+  uint64_t draws_ = 0;        // this episode's takeover random state
+  uint64_t noise_draws_ = 0;  // and its noise's, a stream of its own
   WindowSchedule schedule_;
   PruneOptions prune_;
   int grid_;

@@ -16,6 +16,7 @@ CollectionStats collect_windows(const std::vector<eval::Episode>& episodes, Visi
     const auto run = eval::run_episode(episode, {}, recorder, rollout);
     const RecordedEpisode recorded = recorder.finish();
     stats.takeovers += recorded.takeover_step >= 0 ? 1 : 0;
+    stats.noisy_steps += recorded.noisy_steps;
     const auto windows = builder.build(recorded);
     for (const auto& w : windows) stats.labels += w.labels.size();
     stats.windows += windows.size();

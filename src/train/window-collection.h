@@ -19,7 +19,8 @@ namespace edgevln::train {
 
 struct CollectionStats {
   int episodes = 0, successes = 0;
-  int takeovers = 0;  // episodes in which the expert took over from the driver
+  int takeovers = 0;        // episodes in which the expert took over from the driver
+  int64_t noisy_steps = 0;  // expert steps that executed another action (ExpertOptions::noise)
   size_t steps = 0, windows = 0, labels = 0;
 };
 

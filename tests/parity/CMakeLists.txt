@@ -10,12 +10,15 @@ foreach(preset parity-small parity-384)
 endforeach()
 add_test(NAME llm_parity
          COMMAND ${EDGEVLN_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/llm_parity.py ${_parity_args})
+add_test(NAME local_heads_check
+         COMMAND ${EDGEVLN_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/local_heads_check.py
+                 ${_parity_args})
 add_test(NAME resize_fixtures
          COMMAND ${EDGEVLN_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/resize_fixtures.py
                  ${CMAKE_BINARY_DIR}/test-tmp/resize-fixtures)
 set_tests_properties(resize_fixtures PROPERTIES FIXTURES_SETUP resize_fixtures)
-set_tests_properties(vision_parity_parity-small vision_parity_parity-384 llm_parity resize_fixtures
-                     PROPERTIES LABELS parity)
+set_tests_properties(vision_parity_parity-small vision_parity_parity-384 llm_parity
+                     local_heads_check resize_fixtures PROPERTIES LABELS parity)
 # Conversion parity (issue 5): random HF checkpoint -> edgevln convert -> PyTorch by HF names.
 add_test(NAME convert_parity
          COMMAND ${EDGEVLN_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/convert_parity.py

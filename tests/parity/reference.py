@@ -94,9 +94,11 @@ def rotate_half(x):
     return torch.cat((-x[..., half:], x[..., :half]), dim=-1)
 
 
-def qwen2_forward(g, rows):
+def qwen2_forward(g, rows, attentions=None):
     """rows: [n, hidden] input embeddings at positions 0..n-1. Returns (hidden_states, logits)
-    with hidden_states[k] as Hugging Face's output_hidden_states (0 = embeddings)."""
+    with hidden_states[k] as Hugging Face's output_hidden_states (0 = embeddings). A list given
+    as `attentions` receives each layer's attention probabilities, [heads, n, n], as Hugging
+    Face's output_attentions."""
     a = "qwen2."
     n_layer = g.field(a + "block_count")
     heads = g.field(a + "attention.head_count")
@@ -123,7 +125,10 @@ def qwen2_forward(g, rows):
         k = k * cos + rotate_half(k) * sin
         k = k.repeat_interleave(heads // kv_heads, dim=0)
         v = v.repeat_interleave(heads // kv_heads, dim=0)
-        att = torch.softmax(q @ k.transpose(1, 2) / math.sqrt(hd) + mask, dim=-1) @ v
+        probs = torch.softmax(q @ k.transpose(1, 2) / math.sqrt(hd) + mask, dim=-1)
+        if attentions is not None:
+            attentions.append(probs)
+        att = probs @ v
         h = h + F.linear(att.transpose(0, 1).reshape(n, width), g.t(p + "attn_output.weight"))
         x = rms_norm(h, g.t(p + "ffn_norm.weight"), eps)
         gate = F.linear(x, g.t(p + "ffn_gate.weight"))
@@ -132,7 +137,8 @@ def qwen2_forward(g, rows):
         hidden.append(h)
     final = rms_norm(h, g.t("output_norm.weight"), eps)
     hidden[-1] = final  # Hugging Face's last hidden state carries the final norm
-    return hidden, F.linear(final, g.t("output.weight"))
+    head = "output.weight" if "output.weight" in g.tensors else "token_embd.weight"  # tied
+    return hidden, F.linear(final, g.t(head))
 
 
 def relative_error(actual, expected):

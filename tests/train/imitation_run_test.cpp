@@ -52,6 +52,7 @@ train::ImitationRunOptions small_run(const RunFiles& f, const std::string& out) 
   o.rounds = 2;
   o.epochs = 1;
   o.expert_takeover = 0.5;
+  o.expert_noise = 0.2;
   o.keyframe_weight = 3;
   o.expert_tolerance = 0.75;
   o.free_space_poses = 3;
@@ -85,6 +86,8 @@ TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
   ASSERT_EQ(after_first.size(), 3u);  // collect, epoch, closed-loop evaluation
   EXPECT_NE(after_first[0].find("\"success_rate\":1.0"), std::string::npos) << after_first[0];
   EXPECT_NE(after_first[0].find("\"free_space_frames\":6"), std::string::npos) << after_first[0];
+  EXPECT_GT(nlohmann::json::parse(after_first[0]).at("collect").at("noisy_steps"), 0)
+      << after_first[0];
   EXPECT_NE(after_first[1].find("\"val_keyframe_accuracy\""), std::string::npos) << after_first[1];
 
   ASSERT_EQ(train::run_imitation(small_run(f, out)), 0);
@@ -120,6 +123,7 @@ TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
   EXPECT_EQ(invocations[1].at("keyframe_weight"), 3);
   EXPECT_EQ(invocations[1].at("expert_tolerance"), 0.75);
   EXPECT_EQ(invocations[1].at("free_space_poses"), 3);
+  EXPECT_EQ(invocations[1].at("expert_noise"), 0.2);
   EXPECT_EQ(invocations[1].at("lr_schedule"), "cosine");
 
   // A finished run asked again does nothing new.
@@ -192,37 +196,34 @@ TEST(ImitationRun, AResumeThatCollectsOtherDataIsRefused) {
 
 TEST(ImitationRun, BadInputNamesTheProblem) {
   const RunFiles f = run_files();
+  // Each refusal names what it refuses.
+  auto expect_refused = [](const train::ImitationRunOptions& o, const std::string& named) {
+    try {
+      train::run_imitation(o);
+      ADD_FAILURE() << "expected an error naming " << named;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
+    }
+  };
   auto o = small_run(f, test::scratch_dir("imitation-bad"));
   o.episodes_path = f.train + ".missing";
-  try {
-    train::run_imitation(o);
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(".missing"), std::string::npos) << e.what();
-  }
+  expect_refused(o, ".missing");
   o = small_run(f, test::scratch_dir("imitation-bad"));
   o.rounds = 0;
-  EXPECT_THROW(train::run_imitation(o), Error);
+  expect_refused(o, "--rounds");
   o = small_run(f, test::scratch_dir("imitation-bad"));
   o.expert_takeover = 1.5;
-  EXPECT_THROW(train::run_imitation(o), Error);
+  expect_refused(o, "--expert-takeover");
   o.expert_takeover = 0;
   o.warmup_steps = -1;
-  EXPECT_THROW(train::run_imitation(o), Error);
+  expect_refused(o, "--warmup-steps");
   o.warmup_steps = 0;
   o.free_space_metres = 0;
-  try {
-    train::run_imitation(o);
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--free-space-metres"), std::string::npos) << e.what();
-  }
+  expect_refused(o, "--free-space-metres");
   o.free_space_metres = 2.5;
+  o.expert_noise = 1.5;
+  expect_refused(o, "--expert-noise");
+  o.expert_noise = 0;
   o.expert_tolerance = 0.25;
-  try {
-    train::run_imitation(o);
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--expert-tolerance"), std::string::npos) << e.what();
-  }
+  expect_refused(o, "--expert-tolerance");
 }

@@ -220,6 +220,77 @@ TEST(WindowSequences, ExpertRolloutTeachesItsOwnChunks) {
   EXPECT_LT(keyframes * 2, labels);
 }
 
+TEST(WindowSequences, ExpertNoiseActsAgainstItsLabelsAndStillArrives) {
+  const auto files = test::tiny_backbone();
+  auto vision = VisionEncoder::load(files.vision_path);
+  auto llm = LanguageModel::load(files.llm_path, LanguageModel::Options{});
+  const DriverOptions options = trained_model_options();
+  const train::WindowSequenceBuilder builder(*llm, options, vision->tokens_per_frame());
+  const auto set = test::generated_episodes("val_unseen", 6, 11);
+  eval::EvalOptions run_options = long_episode().options;
+  run_options.max_steps = 500;
+  auto record = [&](double noise, uint64_t seed) {
+    train::ExpertOptions expert;
+    expert.noise = noise;
+    expert.seed = seed;
+    train::RolloutRecorder recorder(*vision, nullptr, options, expert);
+    std::vector<train::RecordedEpisode> episodes;
+    int successes = 0;
+    for (const auto& e : set.episodes) {
+      successes += eval::run_episode(e, {}, recorder, run_options).result.success ? 1 : 0;
+      episodes.push_back(recorder.finish());
+    }
+    return std::make_pair(episodes, successes);
+  };
+  auto taken = [](const std::vector<train::RecordedEpisode>& episodes) {
+    std::vector<Action> all;
+    for (const auto& e : episodes)
+      for (const auto& s : e.steps) all.push_back(s.taken);
+    return all;
+  };
+
+  const auto [clean, clean_successes] = record(0.0, 7);
+  for (const auto& e : clean) {
+    EXPECT_EQ(e.noisy_steps, 0);
+    for (const auto& s : e.steps) EXPECT_EQ(s.taken, s.expert);
+  }
+  const auto [noisy, noisy_successes] = record(0.3, 7);
+  EXPECT_EQ(noisy_successes, clean_successes) << "the expert recovers from its noise";
+  EXPECT_EQ(taken(record(0.3, 7).first), taken(noisy)) << "seeded";
+  EXPECT_NE(taken(record(0.3, 8).first), taken(noisy));
+
+  size_t steps = 0, against = 0, clean_steps = 0;
+  for (const auto& e : clean) clean_steps += e.steps.size();
+  for (const auto& e : noisy) {
+    int count = 0;
+    for (const auto& s : e.steps) {
+      EXPECT_TRUE(s.by_expert);
+      if (s.taken == s.expert) continue;
+      EXPECT_NE(s.taken, Action::Stop) << "noise never ends an episode";
+      ++count;
+    }
+    EXPECT_EQ(e.noisy_steps, count);
+    steps += e.steps.size();
+    against += static_cast<size_t>(count);
+
+    // In the windows the context holds what was done and the label what the expert wanted.
+    size_t differing = 0;
+    for (const auto& seq : builder.build(e))
+      for (size_t i = 0; i < seq.labels.size(); ++i) {
+        const size_t next = static_cast<size_t>(seq.label_positions[i]) + 1;
+        if (next < seq.tokens.size() && seq.tokens[next] != seq.labels[i]) ++differing;
+      }
+    EXPECT_EQ(differing, static_cast<size_t>(count)) << "episode " << e.episode_id;
+  }
+  EXPECT_GT(against * 10, steps * 2) << against << " of " << steps;
+  EXPECT_LT(against * 10, steps * 4) << against << " of " << steps;
+  EXPECT_GT(steps, clean_steps) << "corrections take steps";
+
+  train::ExpertOptions bad;
+  bad.noise = -0.1;
+  EXPECT_THROW(train::RolloutRecorder(*vision, nullptr, options, bad), Error);
+}
+
 TEST(WindowSequences, TheExpertTakesOverAtAWindowBoundaryAndReachesTheGoal) {
   const auto files = test::tiny_backbone();
   auto vision = VisionEncoder::load(files.vision_path);
