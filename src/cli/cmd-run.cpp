@@ -6,8 +6,8 @@
 
 #include "cli/commands.h"
 #include "cli/model-options.h"
-#include "driver/step-json.h"
 #include "common/atomic-file.h"
+#include "driver/step-json.h"
 #include "eval/frame-directory.h"
 
 namespace edgevln::cli {

@@ -36,7 +36,7 @@ void add_train_backbone_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--expert-noise", o->expert_noise,
                   "every round: probability that an expert step executes a random other action, "
-                  "its label staying the expert's (DART)")
+                  "its label staying the expert's (DART); below 1")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_option("--expert-tolerance", o->expert_tolerance,

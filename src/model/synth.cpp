@@ -183,20 +183,27 @@ bool ends_with(const std::string& text, const std::string& suffix) {
 // Local heads. Qwen2 rotates query and key dimension pairs (i, i + d/2) of a head by
 // position x angle theta_i = base^(-2i/d) (NeoX layout) after adding the biases. With the
 // weights of pair i zero and biases (b, 0) in it, for the query and the key, every query-key
-// logit gains (b^2 / sqrt(d)) cos(theta_i * distance), whatever the tokens: with theta_i small
-// enough that the cosine falls over every distance a window spans (kLocalReach), that is
-// A cos(theta_i x) ~ A - A theta_i^2 x^2 / 2, a Gaussian weighting of width
-// 1 / (theta_i sqrt(A)) = kLocalSpan positions in distance x. Training may grow the pair's
-// weights back.
-constexpr double kLocalSpan = 20, kLocalReach = 768;
+// logit gains (b^2 / sqrt(d)) cos(theta_i * distance), whatever the tokens. The pair is the
+// fastest whose cosine still falls over the reach, kLocalReachFrames frames' tokens (three
+// times a window's 8 memory and 8 call frames, text included), so the prior does not come back
+// inside a window; then A cos(theta_i x) ~ A - A theta_i^2 x^2 / 2, a Gaussian weighting of
+// width 1 / (theta_i sqrt(A)) = kLocalSpan positions in distance x. Training may grow the
+// pair's weights back.
+constexpr double kLocalSpan = 20, kLocalReachFrames = 48;
 
-void make_local_heads(std::vector<TensorPlan>& plan, const LlmShape& s, double rope_theta) {
+void make_local_heads(std::vector<TensorPlan>& plan, const LlmShape& s, double rope_theta,
+                      uint32_t tokens_per_frame) {
   const int64_t e = s.embd, d = e / s.heads, group = s.heads / s.kv_heads;
-  int64_t pair = 0;
+  const double reach = kLocalReachFrames * tokens_per_frame, pi = std::acos(-1.0);
   auto angle = [&](int64_t i) {
     return std::pow(rope_theta, -2.0 * static_cast<double>(i) / static_cast<double>(d));
   };
-  while (pair + 1 < d / 2 && std::acos(-1.0) / angle(pair) < kLocalReach) ++pair;
+  int64_t pair = 0;
+  while (pair < d / 2 && pi / angle(pair) < reach) ++pair;
+  if (pair == d / 2)
+    throw Error("synth: --llm-local-heads: no RoPE pair of head width " + std::to_string(d) +
+                " at base " + std::to_string(rope_theta) + " turns slowly enough for " +
+                std::to_string(static_cast<int64_t>(reach)) + " positions");
   const double amplitude = 1.0 / std::pow(angle(pair) * kLocalSpan, 2);
   const auto b = static_cast<float>(std::sqrt(amplitude * std::sqrt(static_cast<double>(d))));
   // Output row r of a projection: query heads [0, group) read KV head 0.
@@ -223,8 +230,9 @@ void make_local_heads(std::vector<TensorPlan>& plan, const LlmShape& s, double r
   }
 }
 
+// `tokens_per_frame`: the pooled tokens of the preset's vision, which set the local heads' reach.
 void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o,
-               const ProgressFn& progress) {
+               uint32_t tokens_per_frame, const ProgressFn& progress) {
   GgufWriter writer(path);
   copy_qwen2_tokenizer(writer, o.vocab_path.empty() ? default_vocab_path() : o.vocab_path, s.vocab);
   write_llm_config(writer, llm_config(s));
@@ -252,7 +260,7 @@ void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o
   }
   plan.push_back({"output_norm.weight", GGML_TYPE_F32, {e}, Init::Ones, 0});
   if (!o.tied_output) plan.push_back({"output.weight", w, {e, v}, Init::Uniform, std_w});
-  if (o.llm_local_heads) make_local_heads(plan, s, llm_config(s).rope_theta);
+  if (o.llm_local_heads) make_local_heads(plan, s, llm_config(s).rope_theta, tokens_per_frame);
   write_tensors(writer, plan, o.seed, progress);
 }
 
@@ -455,7 +463,9 @@ SynthResult synthesize_backbone(const SynthOptions& options, const ProgressFn& p
   const bool vision_ok =
       !options.write_vision || has_recipe(result.vision_path, recipe(options, "vision"));
   result.reused = llm_ok && vision_ok;
-  if (!llm_ok) write_llm(result.llm_path, preset.llm, options, progress);
+  if (!llm_ok)
+    write_llm(result.llm_path, preset.llm, options, vision_config(preset.vision).tokens_per_frame(),
+              progress);
   if (!vision_ok) write_vision(result.vision_path, preset.vision, options, progress);
   return result;
 }

@@ -167,9 +167,9 @@ int run_imitation(const ImitationRunOptions& o) {
   if (!(o.expert_takeover >= 0.0 && o.expert_takeover <= 1.0))
     throw Error("train-backbone: --expert-takeover " + std::to_string(o.expert_takeover) +
                 ", expected a probability in 0..1");
-  if (!(o.expert_noise >= 0.0 && o.expert_noise <= 1.0))
+  if (!(o.expert_noise >= 0.0 && o.expert_noise < 1.0))
     throw Error("train-backbone: --expert-noise " + std::to_string(o.expert_noise) +
-                ", expected a probability in 0..1");
+                ", expected a probability 0 <= p < 1 (at 1 the expert never stops)");
   if (o.free_space_poses < 0)
     throw Error("train-backbone: --free-space-poses " + std::to_string(o.free_space_poses) +
                 ", expected >= 0");

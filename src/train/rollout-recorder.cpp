@@ -24,9 +24,9 @@ RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
   if (!(expert.takeover >= 0.0 && expert.takeover <= 1.0))
     throw Error("train: expert takeover probability " + std::to_string(expert.takeover) +
                 ", expected 0..1");
-  if (!(expert.noise >= 0.0 && expert.noise <= 1.0))
+  if (!(expert.noise >= 0.0 && expert.noise < 1.0))  // at 1 the expert never stops
     throw Error("train: expert noise probability " + std::to_string(expert.noise) +
-                ", expected 0..1");
+                ", expected 0 <= p < 1");
 }
 
 namespace {

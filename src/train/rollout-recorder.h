@@ -49,7 +49,7 @@ struct ExpertOptions {
   uint64_t seed = 0;
   sim::FollowerConfig follower;  // how the expert steers, for its labels and its own steps
   // DART's noise injection: at each of its own steps the expert executes, with this
-  // probability, a uniformly drawn other action (a move in place of STOP) while its label stays
+  // probability (below 1), a uniformly drawn other move (never STOP) while its label stays
   // the expert's. The data then holds states off the expert's path (headed at walls, past the
   // goal) with the expert's correction, and action histories that do not predict the next label,
   // and, unlike on-policy rounds, it still reaches the goal. Draws are seeded by (seed, episode

@@ -100,6 +100,13 @@ TEST(Cli, DriverRunsRecordedFramesAndClosedLoop) {
   const std::string steps = edgevln::read_file(dir + "/steps.jsonl");
   EXPECT_NE(steps.find("\"generated\":true"), std::string::npos) << steps;
   EXPECT_NE(steps.find("\"window_start\":true"), std::string::npos);
+  // F32 attention is a driver option: the same frames give a step per frame.
+  r = run("run" + model + " --constrain --exact-attention --frames " + dir + "/rec --out " + dir +
+          "/steps-exact.jsonl");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string exact_steps = edgevln::read_file(dir + "/steps-exact.jsonl");
+  EXPECT_EQ(std::count(exact_steps.begin(), exact_steps.end(), '\n'),
+            std::count(steps.begin(), steps.end(), '\n'));
   r = run("eval --episodes " + dir + "/ep.json.gz --agent driver" + model +
           " --constrain --limit 1 --width 160 --height 120 --out " + dir + "/eval");
   ASSERT_EQ(r.status, 0) << r.output;

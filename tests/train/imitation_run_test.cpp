@@ -221,7 +221,7 @@ TEST(ImitationRun, BadInputNamesTheProblem) {
   o.free_space_metres = 0;
   expect_refused(o, "--free-space-metres");
   o.free_space_metres = 2.5;
-  o.expert_noise = 1.5;
+  o.expert_noise = 1;  // the expert would never stop
   expect_refused(o, "--expert-noise");
   o.expert_noise = 0;
   o.expert_tolerance = 0.25;

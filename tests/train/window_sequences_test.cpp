@@ -287,8 +287,10 @@ TEST(WindowSequences, ExpertNoiseActsAgainstItsLabelsAndStillArrives) {
   EXPECT_GT(steps, clean_steps) << "corrections take steps";
 
   train::ExpertOptions bad;
-  bad.noise = -0.1;
-  EXPECT_THROW(train::RolloutRecorder(*vision, nullptr, options, bad), Error);
+  for (double noise : {-0.1, 1.0}) {
+    bad.noise = noise;
+    EXPECT_THROW(train::RolloutRecorder(*vision, nullptr, options, bad), Error) << noise;
+  }
 }
 
 TEST(WindowSequences, TheExpertTakesOverAtAWindowBoundaryAndReachesTheGoal) {
