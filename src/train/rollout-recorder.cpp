@@ -2,7 +2,6 @@
 
 #include <algorithm>
 
-#include "common/splitmix64.h"
 #include "eval/baseline-agents.h"
 
 namespace edgevln::train {
@@ -29,40 +28,34 @@ RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
                 ", expected 0 <= p < 1");
 }
 
-namespace {
-double uniform01(uint64_t* state) {
-  return static_cast<double>(splitmix64(state) >> 11) * 0x1.0p-53;
-}
-}  // namespace
-
 void RolloutRecorder::reset(const eval::EpisodeContext& context) {
   expert_->reset(context);
   if (student_) student_->reset(context.episode.instruction_text);
   episode_ = {};
   episode_.episode_id = context.episode.episode_id;
   episode_.instruction = context.episode.instruction_text;
-  draws_ =
+  const uint64_t seed =
       expert_options_.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(episode_.episode_id));
-  noise_draws_ = draws_ ^ 0xA0761D6478BD642Full;
+  takeover_draws_ = sim::Rng(seed);
+  noise_draws_ = sim::Rng(seed ^ 0xA0761D6478BD642Full);
 }
 
 bool RolloutRecorder::expert_acts(int step) {
   if (!student_ || episode_.takeover_step >= 0) return true;
   if (step == 0 || step % schedule_.window_steps != 0 || expert_options_.takeover <= 0.0)
     return false;
-  if (uniform01(&draws_) >= expert_options_.takeover) return false;
+  if (!takeover_draws_.chance(expert_options_.takeover)) return false;
   episode_.takeover_step = step;
   return true;
 }
 
 Action RolloutRecorder::with_noise(Action expert) {
-  if (expert_options_.noise <= 0.0 || uniform01(&noise_draws_) >= expert_options_.noise)
-    return expert;
+  if (expert_options_.noise <= 0.0 || !noise_draws_.chance(expert_options_.noise)) return expert;
   static const Action kMoves[] = {Action::Forward, Action::TurnLeft, Action::TurnRight};
   std::vector<Action> others;
   for (Action a : kMoves)
     if (a != expert) others.push_back(a);
-  return others[splitmix64(&noise_draws_) % others.size()];
+  return noise_draws_.pick(others);
 }
 
 Action RolloutRecorder::act(const Observation& observation) {

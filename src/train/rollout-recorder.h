@@ -15,6 +15,7 @@
 #include "driver/memory-schedule.h"
 #include "eval/agent.h"
 #include "prune/cell-geometry.h"
+#include "sim/random.h"
 #include "sim/shortest-path-follower.h"
 
 namespace edgevln::train {
@@ -79,8 +80,8 @@ class RolloutRecorder final : public eval::Agent {
   Driver* student_;
   int chunk_actions_;
   ExpertOptions expert_options_;
-  uint64_t draws_ = 0;        // this episode's takeover random state
-  uint64_t noise_draws_ = 0;  // and its noise's, a stream of its own
+  sim::Rng takeover_draws_{0};  // this episode's takeover draws
+  sim::Rng noise_draws_{0};     // and its noise's, a stream of its own
   WindowSchedule schedule_;
   PruneOptions prune_;
   int grid_;
