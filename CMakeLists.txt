@@ -17,6 +17,7 @@ set(EDGEVLN_LLAMA_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/third_party/llama.cpp"
 option(EDGEVLN_SANITIZE "Build EdgeVLN's own code with ASan+UBSan" OFF)
 option(EDGEVLN_BUILD_TESTS "Build the test suite" ON)
 option(EDGEVLN_BUILD_BENCH "Build the benchmarks" ON)
+option(EDGEVLN_GGML_ALL_NATIVE "Let a native x86 build give ggml AMX and AVX512-FP16 (cmake/llama.cmake: why not)" OFF)
 
 include(cmake/llama.cmake)
 include(cmake/warnings.cmake)

@@ -20,8 +20,9 @@ build: deps $(BUILD)/build.ninja
 demo: build
 	$(BUILD)/bin/edgevln demo
 
+# A passing run removes its scratch files (about 2.5 GB of GGUFs); a failing one keeps them.
 test: build
-	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -LE heavy $(CTEST_ARGS)
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -LE heavy $(CTEST_ARGS) && rm -rf test-tmp
 
 # Our own code under ASan+UBSan (llama.cpp itself is built without them).
 asan: deps
@@ -29,7 +30,8 @@ asan: deps
 	  -DEDGEVLN_BUILD_BENCH=OFF $(LAUNCHER) $(CMAKE_ARGS)
 	cmake --build $(ASAN_BUILD) -j $(JOBS)
 	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -LE heavy
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -LE heavy \
+	  && rm -rf test-tmp
 
 bench: build
 	bench/foundation.sh $(BUILD)

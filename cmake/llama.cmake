@@ -25,3 +25,20 @@ endif()
 add_subdirectory("${EDGEVLN_LLAMA_SOURCE_DIR}" "${CMAKE_BINARY_DIR}/llama.cpp" EXCLUDE_FROM_ALL ${_edgevln_system})
 
 set(EDGEVLN_QWEN2_VOCAB "${EDGEVLN_LLAMA_SOURCE_DIR}/models/ggml-vocab-qwen2.gguf")
+
+# Two CPU features that a native x86 build would hand to ggml wherever the CPU has them, left
+# out (EDGEVLN_GGML_ALL_NATIVE=ON keeps them):
+# - AMX: its quantized matmul segfaults on Sapphire Rapids-class CPUs (llama.cpp issue #20824,
+#   closed as stale without a fix; seen here on the shipped Q4_0 model);
+# - AVX512-FP16: ggml's F16 dot products then accumulate in F16 instead of F32 (simd-mappings.h),
+#   about 1e-3 relative error in the tower's patch convolution, away from the PyTorch reference.
+# Without them the matmuls take the AVX-512/AVX2 kernels, as on every other x86 machine.
+if(GGML_NATIVE AND TARGET ggml-cpu AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$"
+   AND NOT EDGEVLN_GGML_ALL_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag("-mno-amx-int8 -mno-avx512fp16" EDGEVLN_COMPILER_HAS_NO_AMX_FP16)
+  if(EDGEVLN_COMPILER_HAS_NO_AMX_FP16)
+    target_compile_options(ggml-cpu PRIVATE -mno-amx-tile -mno-amx-int8 -mno-amx-bf16
+                                            -mno-avx512fp16)
+  endif()
+endif()
