@@ -29,7 +29,7 @@ set(EDGEVLN_QWEN2_VOCAB "${EDGEVLN_LLAMA_SOURCE_DIR}/models/ggml-vocab-qwen2.ggu
 # Two CPU features that a native x86 build would hand to ggml wherever the CPU has them, left
 # out (EDGEVLN_GGML_ALL_NATIVE=ON keeps them):
 # - AMX: its quantized matmul segfaults on Sapphire Rapids-class CPUs (llama.cpp issue #20824,
-#   closed as stale without a fix; seen here on the shipped Q4_0 model);
+#   marked stale, no fix; seen here on the shipped Q4_0 model);
 # - AVX512-FP16: ggml's F16 dot products then accumulate in F16 instead of F32 (simd-mappings.h),
 #   about 1e-3 relative error in the vision tower's F16 matmuls, away from the PyTorch reference.
 # Without them the matmuls take the AVX-512/AVX2 kernels, as on every other x86 machine.
