@@ -5,7 +5,9 @@ Prints the action distribution, the single turns (a ← or → between two ↑: 
 zigzag), the entropy of the next action given the previous k actions
 (k = 0..3, plug-in estimates from n-gram counts over the episodes' `actions` strings), and how
 often the first turn goes the way the instruction's first "left"/"right" says (episodes whose
-instruction has such a word before any "around", and whose first non-forward action is a turn).
+instruction has such a word before any "around", and whose first non-forward action is a turn),
+and the closed-loop behaviour: collisions per episode, how many episodes called STOP and after
+how many steps, and the mean walked distance (TL).
 
     bench/action-stats.py RESULTS.jsonl
 """
@@ -61,6 +63,11 @@ def main():
           "  ".join(f"k={k} {conditional_entropy(sequences, k):.3f}" for k in range(4)))
     agree, counted = first_turn_agreement(rows)
     print(f"first turn as the instruction's first left/right: {agree} of {counted}")
+    stopped = [r for r in rows if r.get("stop_called")]
+    stop_steps = sum(r["steps"] for r in stopped) / len(stopped) if stopped else 0.0
+    print(f"collisions per episode: {sum(r.get('collisions', 0) for r in rows) / len(rows):.1f}  "
+          f"STOP called in {len(stopped)} of {len(rows)} (after {stop_steps:.1f} steps)  "
+          f"TL {sum(r.get('tl', 0.0) for r in rows) / len(rows):.2f} m")
 
 
 if __name__ == "__main__":
