@@ -63,10 +63,10 @@ def main():
           "  ".join(f"k={k} {conditional_entropy(sequences, k):.3f}" for k in range(4)))
     agree, counted = first_turn_agreement(rows)
     print(f"first turn as the instruction's first left/right: {agree} of {counted}")
-    stopped = [r for r in rows if r.get("stop_called")]
-    stop_steps = sum(r["steps"] for r in stopped) / len(stopped) if stopped else 0.0
+    stopped = [r["steps"] for r in rows if r.get("stop_called")]
+    after = f" (after {sum(stopped) / len(stopped):.1f} steps)" if stopped else ""
     print(f"collisions per episode: {sum(r.get('collisions', 0) for r in rows) / len(rows):.1f}  "
-          f"STOP called in {len(stopped)} of {len(rows)} (after {stop_steps:.1f} steps)  "
+          f"STOP called in {len(stopped)} of {len(rows)}{after}  "
           f"TL {sum(r.get('tl', 0.0) for r in rows) / len(rows):.2f} m")
 
 
