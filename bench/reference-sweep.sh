@@ -7,34 +7,55 @@
 # variant: LLM file size, SR, OSR, SPL, NE and the mean step latency. Also runs the random and
 # forward-only baselines on the same episodes.
 #
-#   bench/reference-sweep.sh BUILD_DIR TRAINED_LLM VISION [EPISODES=200] [WORK_DIR]
+#   bench/reference-sweep.sh BUILD_DIR TRAINED_LLM VISION [EPISODES=200] [WORK_DIR] [LANES=1]
+#
+# Each evaluation runs on one thread; LANES of them run at once (2 on a 2-core machine: one
+# thread each, so ggml's spinning workers do not contend). A rerun resumes every variant where
+# its evaluation stopped (`edgevln demo` resumes its --out), so the 1839-episode table can be
+# built over several sittings. Rows print in the fixed order whatever the lanes.
 set -euo pipefail
-build=${1:?usage: bench/reference-sweep.sh BUILD_DIR TRAINED_LLM VISION [EPISODES] [WORK_DIR]}
+usage="usage: bench/reference-sweep.sh BUILD_DIR TRAINED_LLM VISION [EPISODES] [WORK_DIR] [LANES]"
+build=${1:?$usage}
 llm=${2:?trained LLM GGUF (full precision)}
 vision=${3:?vision GGUF}
 episodes=${4:-200}
 work=${5:-$build/reference-sweep}
+lanes=${6:-1}
 tool=$build/bin/edgevln
 mkdir -p "$work"
 
-variant() {  # NAME QUANTIZE_ARGS...
+variant() {  # NAME QUANTIZE_ARGS...; writes the variant's row to WORK/NAME/row.txt
   local name=$1; shift
   local dir=$work/$name
   mkdir -p "$dir"
   if [ "$#" -eq 0 ]; then cp "$llm" "$dir/llm.gguf"; else "$tool" quantize "$llm" "$dir/llm.gguf" "$@" >/dev/null; fi
   cp "$vision" "$dir/vision.gguf"
   "$tool" demo --model-dir "$dir" --episodes "$episodes" --out "$dir/demo" --threads 1 >"$dir/demo.txt"
-  local mb sr
+  local mb row step
   mb=$(awk -v b="$(stat -c %s "$dir/llm.gguf")" 'BEGIN { printf "%.1f", b / 1e6 }')
   row=$(grep '^driver ' "$dir/demo.txt")
   step=$(grep -o 'total [0-9.]*' "$dir/demo.txt" | head -1 | cut -d' ' -f2)
-  echo "$name | $mb MB | $row | $step ms/step"
+  echo "$name | $mb MB | $row | $step ms/step" >"$dir/row.txt"
 }
 
+names=(full)
+args=("")
+for t in q8_0 q4_0 iq4_nl q2_k; do names+=("ffn-$t"); args+=("--type $t"); done
+for g in int8 int4 nf4 int2; do names+=("fake-$g"); args+=("--fake $g"); done
+
+pids=()
+status=0
+for i in "${!names[@]}"; do
+  while [ "$(jobs -rp | wc -l)" -ge "$lanes" ]; do wait -n || status=1; done
+  # shellcheck disable=SC2086  # the quantize arguments are words
+  variant "${names[$i]}" ${args[$i]} &
+  pids+=($!)
+done
+for pid in "${pids[@]}"; do wait "$pid" || status=1; done
+[ "$status" -eq 0 ] || { echo "reference-sweep: a variant failed (its demo.txt says why)" >&2; exit 1; }
+
 echo "variant | LLM file | agent episodes SR OSR SPL NE TL nDTW steps | latency"
-variant full
-for t in q8_0 q4_0 iq4_nl q2_k; do variant "ffn-$t" --type "$t"; done
-for g in int8 int4 nf4 int2; do variant "fake-$g" --fake "$g"; done
+for name in "${names[@]}"; do cat "$work/$name/row.txt"; done
 for agent in random forward; do
   "$tool" eval --episodes "$work/full/demo/val_unseen.json.gz" --agent "$agent" --limit "$episodes" \
     --out "$work/$agent" | grep "^$agent "

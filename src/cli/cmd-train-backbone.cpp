@@ -31,9 +31,11 @@ void add_train_backbone_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--expert-takeover", o->expert_takeover,
                   "on-policy rounds: probability that the expert takes over at each window "
-                  "boundary, for the rest of the episode")
+                  "boundary, for the rest of the episode; a comma-separated list gives one "
+                  "value per on-policy round (the last holds for later rounds)")
+      ->delimiter(',')
       ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
+      ->default_str("0");
   cmd->add_option("--expert-noise", o->expert_noise,
                   "every round: probability that an expert step executes a random other action, "
                   "its label staying the expert's (DART); below 1")

@@ -2,6 +2,7 @@
 
 #include <edgevln/edgevln.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -85,6 +86,12 @@ nlohmann::json collect_json(const CollectionStats& c) {
           {"labels", c.labels}};
 }
 
+double takeover_in_round(const ImitationRunOptions& o, int round) {
+  if (round == 0 || o.expert_takeover.empty()) return 0.0;
+  return o.expert_takeover[std::min<size_t>(static_cast<size_t>(round - 1),
+                                            o.expert_takeover.size() - 1)];
+}
+
 std::string round_dir(const std::string& out, int round) {
   return (fs::path(out) / ("round-" + std::to_string(round))).string();
 }
@@ -164,9 +171,11 @@ int run_imitation(const ImitationRunOptions& o) {
   if (o.accumulate < 1 || o.warmup_steps < 0)
     throw Error("train-backbone: --accumulate must be >= 1 and --warmup-steps >= 0");
   sim::check_tolerance_turns(o.expert_tolerance, "train-backbone: --expert-tolerance");
-  if (!(o.expert_takeover >= 0.0 && o.expert_takeover <= 1.0))
-    throw Error("train-backbone: --expert-takeover " + std::to_string(o.expert_takeover) +
-                ", expected a probability in 0..1");
+  for (size_t i = 0; i < o.expert_takeover.size(); ++i)
+    if (!(o.expert_takeover[i] >= 0.0 && o.expert_takeover[i] <= 1.0))
+      throw Error("train-backbone: --expert-takeover value " + std::to_string(i + 1) + " (round " +
+                  std::to_string(i + 1) + ") is " + std::to_string(o.expert_takeover[i]) +
+                  ", expected a probability in 0..1");
   if (!(o.expert_noise >= 0.0 && o.expert_noise < 1.0))
     throw Error("train-backbone: --expert-noise " + std::to_string(o.expert_noise) +
                 ", expected a probability 0 <= p < 1 (at 1 the expert never stops)");
@@ -243,7 +252,7 @@ int run_imitation(const ImitationRunOptions& o) {
     ExpertOptions round_expert = expert;
     round_expert.noise = o.expert_noise;
     round_expert.seed = o.seed + static_cast<uint64_t>(round);
-    if (round > 0) round_expert.takeover = o.expert_takeover;
+    round_expert.takeover = takeover_in_round(o, round);
     const auto collected = collect_windows(
         episodes, *vision, student.get(), round_expert, builder, round_rollout,
         "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress, &data);

@@ -12,6 +12,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "train/free-space-frames.h"
 #include "train/reference-model.h"
@@ -31,8 +32,9 @@ struct ImitationRunOptions {
   int epochs = 2;                // of round 0
   int on_policy_epochs = 0;      // of each later round, over every round's windows; 0 = epochs
   // On-policy rounds: the probability that the expert takes over at each window boundary, for
-  // the rest of the episode (DAgger's policy mixture; see ExpertOptions).
-  double expert_takeover = 0.0;
+  // the rest of the episode (DAgger's policy mixture; see ExpertOptions). One value per
+  // on-policy round, round 1 first; the last holds for the rounds after it; empty = 0.
+  std::vector<double> expert_takeover;
   // Every round: the probability that an expert step executes another action while keeping the
   // expert's label (DART's noise injection; see ExpertOptions). The held-out windows stay clean.
   double expert_noise = 0.0;

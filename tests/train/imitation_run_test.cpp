@@ -51,7 +51,7 @@ train::ImitationRunOptions small_run(const RunFiles& f, const std::string& out) 
   o.rollout_steps = 40;
   o.rounds = 2;
   o.epochs = 1;
-  o.expert_takeover = 0.5;
+  o.expert_takeover = {0.5};
   o.expert_noise = 0.2;
   o.keyframe_weight = 3;
   o.expert_tolerance = 0.75;
@@ -134,6 +134,30 @@ TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
   EXPECT_EQ(read_file(out + "/recipe.json"), recipe);
 }
 
+TEST(ImitationRun, TakeoverIsSetPerOnPolicyRound) {
+  const RunFiles f = run_files();
+  const std::string out = test::scratch_dir("imitation-takeover");
+  fs::remove_all(out);
+  auto o = small_run(f, out);
+  o.rounds = 3;
+  o.on_policy_episodes = 2;
+  o.free_space_poses = 0;
+  o.expert_noise = 0;
+  o.expert_takeover = {0, 1};  // round 1 drives alone, round 2 always hands over
+  ASSERT_EQ(train::run_imitation(o), 0);
+  std::vector<nlohmann::json> collections;
+  for (const auto& line : lines(out + "/curve.jsonl")) {
+    const auto j = nlohmann::json::parse(line);
+    if (j.contains("collect")) collections.push_back(j.at("collect"));
+  }
+  ASSERT_EQ(collections.size(), 3u);
+  EXPECT_EQ(collections[1].at("expert_takeovers"), 0) << collections[1];
+  // At probability 1 the expert takes over at the first window boundary of each rollout.
+  EXPECT_EQ(collections[2].at("expert_takeovers"), 2) << collections[2];
+  const auto invocations = nlohmann::json::parse(read_file(out + "/recipe.json")).at("invocations");
+  EXPECT_EQ(invocations.back().at("expert_takeover"), nlohmann::json::parse("[0.0, 1.0]"));
+}
+
 TEST(ImitationRun, AnEarlierRecipeIsKeptAndABadOneRefused) {
   const RunFiles f = run_files();
   const std::string out = test::scratch_dir("imitation-recipe");
@@ -212,9 +236,9 @@ TEST(ImitationRun, BadInputNamesTheProblem) {
   o.rounds = 0;
   expect_refused(o, "--rounds");
   o = small_run(f, test::scratch_dir("imitation-bad"));
-  o.expert_takeover = 1.5;
-  expect_refused(o, "--expert-takeover");
-  o.expert_takeover = 0;
+  o.expert_takeover = {0.5, 1.5};
+  expect_refused(o, "--expert-takeover value 2 (round 2)");
+  o.expert_takeover = {};
   o.warmup_steps = -1;
   expect_refused(o, "--warmup-steps");
   o.warmup_steps = 0;
