@@ -12,7 +12,8 @@
 # Each evaluation runs on one thread; LANES of them run at once (2 on a 2-core machine: one
 # thread each, so ggml's spinning workers do not contend). A rerun resumes every variant where
 # its evaluation stopped (`edgevln demo` resumes its --out), so the 1839-episode table can be
-# built over several sittings. Rows print in the fixed order whatever the lanes.
+# built over several sittings. Rows print in the fixed order whatever the lanes. Each
+# variant's progress and errors go to WORK_DIR/NAME/demo.log.
 set -euo pipefail
 usage="usage: bench/reference-sweep.sh BUILD_DIR TRAINED_LLM VISION [EPISODES] [WORK_DIR] [LANES]"
 build=${1:?$usage}
@@ -21,6 +22,7 @@ vision=${3:?vision GGUF}
 episodes=${4:-200}
 work=${5:-$build/reference-sweep}
 lanes=${6:-1}
+[[ $lanes =~ ^[1-9][0-9]*$ ]] || { echo "reference-sweep: LANES must be a positive integer; $usage" >&2; exit 2; }
 tool=$build/bin/edgevln
 mkdir -p "$work"
 
@@ -28,14 +30,22 @@ variant() {  # NAME QUANTIZE_ARGS...; writes the variant's row to WORK/NAME/row.
   local name=$1; shift
   local dir=$work/$name
   mkdir -p "$dir"
-  if [ "$#" -eq 0 ]; then cp "$llm" "$dir/llm.gguf"; else "$tool" quantize "$llm" "$dir/llm.gguf" "$@" >/dev/null; fi
-  cp "$vision" "$dir/vision.gguf"
-  "$tool" demo --model-dir "$dir" --episodes "$episodes" --out "$dir/demo" --threads 1 >"$dir/demo.txt"
+  local log=$dir/demo.log
+  echo "reference-sweep: $name started (progress: $log)" >&2
+  if ! {
+    if [ "$#" -eq 0 ]; then cp "$llm" "$dir/llm.gguf"; else "$tool" quantize "$llm" "$dir/llm.gguf" "$@" >/dev/null; fi &&
+      cp "$vision" "$dir/vision.gguf" &&
+      "$tool" demo --model-dir "$dir" --episodes "$episodes" --out "$dir/demo" --threads 1 >"$dir/demo.txt"
+  } 2>"$log"; then
+    echo "reference-sweep: $name failed, see $log" >&2
+    return 1
+  fi
   local mb row step
   mb=$(awk -v b="$(stat -c %s "$dir/llm.gguf")" 'BEGIN { printf "%.1f", b / 1e6 }')
   row=$(grep '^driver ' "$dir/demo.txt")
   step=$(grep -o 'total [0-9.]*' "$dir/demo.txt" | head -1 | cut -d' ' -f2)
   echo "$name | $mb MB | $row | $step ms/step" >"$dir/row.txt"
+  echo "reference-sweep: $name done" >&2
 }
 
 names=(full)
@@ -52,7 +62,7 @@ for i in "${!names[@]}"; do
   pids+=($!)
 done
 for pid in "${pids[@]}"; do wait "$pid" || status=1; done
-[ "$status" -eq 0 ] || { echo "reference-sweep: a variant failed (its demo.txt says why)" >&2; exit 1; }
+[ "$status" -eq 0 ] || { echo "reference-sweep: a variant failed (its demo.log says why)" >&2; exit 1; }
 
 echo "variant | LLM file | agent episodes SR OSR SPL NE TL nDTW steps | latency"
 for name in "${names[@]}"; do cat "$work/$name/row.txt"; done

@@ -152,8 +152,10 @@ TEST(ImitationRun, TakeoverIsSetPerOnPolicyRound) {
   }
   ASSERT_EQ(collections.size(), 3u);
   EXPECT_EQ(collections[1].at("expert_takeovers"), 0) << collections[1];
-  // At probability 1 the expert takes over at the first window boundary of each rollout.
-  EXPECT_EQ(collections[2].at("expert_takeovers"), 2) << collections[2];
+  // At probability 1 the expert takes over at the first window boundary (step 32) of every
+  // rollout the driver has not stopped by then.
+  EXPECT_GE(collections[2].at("expert_takeovers"), 1) << collections[2];
+  EXPECT_LE(collections[2].at("expert_takeovers"), 2) << collections[2];
   const auto invocations = nlohmann::json::parse(read_file(out + "/recipe.json")).at("invocations");
   EXPECT_EQ(invocations.back().at("expert_takeover"), nlohmann::json::parse("[0.0, 1.0]"));
 }
