@@ -310,6 +310,7 @@ CompareReport compare_runs(const std::string& a, const std::string& b) {
     const auto it = rb.find(kv.first);
     if (it == rb.end()) continue;
     ++rep.common;
+    if (kv.second.actions == it->second.actions) ++rep.same_actions;
     ca.push_back(kv.second);
     cb.push_back(it->second);
     const bool sa = kv.second.success, sb = it->second.success;
@@ -324,13 +325,29 @@ CompareReport compare_runs(const std::string& a, const std::string& b) {
   }
   rep.summary_a = summarize(ca, 0);
   rep.summary_b = summarize(cb, 0);
+  rep.mcnemar_p =
+      exact_mcnemar_p(static_cast<int>(rep.only_a.size()), static_cast<int>(rep.only_b.size()));
   return rep;
+}
+
+double exact_mcnemar_p(int only_a, int only_b) {
+  const int n = only_a + only_b, k = std::min(only_a, only_b);
+  if (n == 0) return 1;
+  // P(X <= k) for X ~ Binomial(n, 1/2), each term from lgamma so that n in the thousands
+  // neither overflows nor underflows before the sum.
+  double tail = 0;
+  for (int i = 0; i <= k; ++i)
+    tail += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) -
+                     n * std::log(2.0));
+  return std::min(1.0, 2 * tail);
 }
 
 int run_compare_command(const std::string& a, const std::string& b) {
   const CompareReport r = compare_runs(a, b);
   std::printf("%d common episodes: both solved %d, neither %d, only A %zu, only B %zu\n", r.common,
               r.both, r.neither, r.only_a.size(), r.only_b.size());
+  std::printf("same actions in %d of %d; exact McNemar test of the success difference: p = %.3g\n",
+              r.same_actions, r.common, r.mcnemar_p);
   std::printf("A = %s\n", a.c_str());
   print_summary_table(stdout, r.summary_a);
   std::printf("B = %s\n", b.c_str());

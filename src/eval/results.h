@@ -69,13 +69,21 @@ struct MergeReport {
 MergeReport merge_runs(const std::vector<std::string>& dirs, const std::string& out_dir = "");
 int run_merge_command(const std::vector<std::string>& dirs, const std::string& out_dir = "");
 
-// `edgevln compare A B`: episodes one run solved and the other did not.
+// `edgevln compare A B`: episodes one run solved and the other did not, how many took the same
+// actions, and whether the success rates differ by more than chance.
 struct CompareReport {
   std::vector<int64_t> only_a, only_b;  // solved by one run only
   int both = 0, neither = 0, common = 0;
+  int same_actions = 0;              // common episodes whose action sequences are identical
+  double mcnemar_p = 1;              // exact McNemar test of only_a against only_b
   EvalSummary summary_a, summary_b;  // over the common episodes
 };
 CompareReport compare_runs(const std::string& a, const std::string& b);
 int run_compare_command(const std::string& a, const std::string& b);
+
+// Two-sided p-value of the exact McNemar test: under "both runs succeed equally often", each
+// episode solved by one run only is the other's with probability 1/2, so the smaller count is
+// Binomial(only_a + only_b, 1/2). 1 when no episode is solved by one run only.
+double exact_mcnemar_p(int only_a, int only_b);
 
 }  // namespace edgevln::eval

@@ -278,6 +278,29 @@ TEST_F(Episodes, ShardsCoverEverythingOnceAndMerge) {
   EXPECT_EQ(c.common, 12);
   EXPECT_GE(c.only_a.size(), 8u);
   EXPECT_EQ(static_cast<size_t>(c.both + c.neither) + c.only_a.size() + c.only_b.size(), 12u);
+  EXPECT_LT(c.same_actions, 12);
+  EXPECT_DOUBLE_EQ(c.mcnemar_p, exact_mcnemar_p(static_cast<int>(c.only_a.size()),
+                                                static_cast<int>(c.only_b.size())));
+  EXPECT_LT(c.mcnemar_p, 0.05);
+  // The merged shards against the unsharded run of the same agent: every episode alike.
+  EvalOptions whole = options(scratch_dir("cmp-whole"));
+  run_eval(whole, baseline_agent_factory("expert", 0));
+  const CompareReport same = compare_runs(merged, whole.out_dir);
+  EXPECT_EQ(same.same_actions, 12);
+  EXPECT_TRUE(same.only_a.empty() && same.only_b.empty());
+  EXPECT_EQ(same.mcnemar_p, 1);
+}
+
+TEST(CompareRuns, ExactMcNemarIsTheTwoSidedBinomialTail) {
+  EXPECT_EQ(exact_mcnemar_p(0, 0), 1);
+  EXPECT_DOUBLE_EQ(exact_mcnemar_p(10, 0), 2.0 / 1024);  // 2 * 0.5^10
+  // n = 11, k = 3: 2 * (1 + 11 + 55 + 165) / 2048
+  EXPECT_NEAR(exact_mcnemar_p(8, 3), 464.0 / 2048, 1e-12);
+  EXPECT_NEAR(exact_mcnemar_p(3, 8), 464.0 / 2048, 1e-12);
+  EXPECT_EQ(exact_mcnemar_p(5, 5), 1);  // capped: the two tails overlap at the middle
+  // Large counts stay finite: 50 against 25 gives 2 * sum_{i <= 25} C(75, i) / 2^75, which
+  // Python's exact integers (math.comb) put at 0.0052282430.
+  EXPECT_NEAR(exact_mcnemar_p(50, 25), 0.0052282430, 1e-9);
 }
 
 TEST_F(Episodes, MapsAndRecording) {
