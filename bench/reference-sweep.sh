@@ -4,8 +4,8 @@
 # FFN policy) and fake-quantized to the int8/int4/nf4/int2 grids (`--fake`, stored F16), each
 # evaluated in closed loop on the first N procedural val_unseen episodes (seed 0) through the
 # real driver with the reference settings (`edgevln demo --model-dir`). Prints one table row per
-# variant: LLM file size, SR, OSR, SPL, NE and the mean step latency. Also runs the random and
-# forward-only baselines on the same episodes.
+# variant: LLM file size, SR, OSR, SPL, NE and the mean step latency (over the steps of every
+# sitting that ran some). Also runs the random and forward-only baselines on the same episodes.
 #
 #   bench/reference-sweep.sh BUILD_DIR TRAINED_LLM VISION [EPISODES=200] [WORK_DIR] [LANES=1]
 #
@@ -40,11 +40,15 @@ variant() {  # NAME QUANTIZE_ARGS...; writes the variant's row to WORK/NAME/row.
     echo "reference-sweep: $name failed, see $log" >&2
     return 1
   fi
+  # A sitting's latency covers only the steps it ran: keep "steps mean_ms" per sitting and
+  # report the step-weighted mean over all of them (none when no sitting recorded one).
+  sed -n 's/^latency per step (mean over \([0-9]*\) steps, ms): total \([0-9.]*\).*/\1 \2/p' \
+    "$dir/demo.txt" >>"$dir/latency.txt"
   local mb row step
   mb=$(awk -v b="$(stat -c %s "$dir/llm.gguf")" 'BEGIN { printf "%.1f", b / 1e6 }')
   row=$(grep '^driver ' "$dir/demo.txt")
-  step=$(grep -o 'total [0-9.]*' "$dir/demo.txt" | head -1 | cut -d' ' -f2)
-  echo "$name | $mb MB | $row | $step ms/step" >"$dir/row.txt"
+  step=$(awk '{ n += $1; t += $1 * $2 } END { if (n) printf "%.2f ms/step over %d steps", t / n, n; else printf "no latency recorded" }' "$dir/latency.txt")
+  echo "$name | $mb MB | $row | $step" >"$dir/row.txt"
   echo "reference-sweep: $name done" >&2
 }
 
