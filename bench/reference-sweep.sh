@@ -31,6 +31,7 @@ variant() {  # NAME QUANTIZE_ARGS...; writes the variant's row to WORK/NAME/row.
   local dir=$work/$name
   mkdir -p "$dir"
   local log=$dir/demo.log
+  [ -d "$dir/demo" ] || : >"$dir/latency.txt"  # a variant started over forgets old sittings
   echo "reference-sweep: $name started (progress: $log)" >&2
   if ! {
     if [ "$#" -eq 0 ]; then cp "$llm" "$dir/llm.gguf"; else "$tool" quantize "$llm" "$dir/llm.gguf" "$@" >/dev/null; fi &&
@@ -47,7 +48,9 @@ variant() {  # NAME QUANTIZE_ARGS...; writes the variant's row to WORK/NAME/row.
   local mb row step
   mb=$(awk -v b="$(stat -c %s "$dir/llm.gguf")" 'BEGIN { printf "%.1f", b / 1e6 }')
   row=$(grep '^driver ' "$dir/demo.txt")
-  step=$(awk '{ n += $1; t += $1 * $2 } END { if (n) printf "%.2f ms/step over %d steps", t / n, n; else printf "no latency recorded" }' "$dir/latency.txt")
+  step=$(awk '{ n += $1; t += $1 * $2 }
+    END { if (n) printf "%.2f ms/step over %d steps", t / n, n; else printf "no latency recorded" }' \
+    "$dir/latency.txt")
   echo "$name | $mb MB | $row | $step" >"$dir/row.txt"
   echo "reference-sweep: $name done" >&2
 }
