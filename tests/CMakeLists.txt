@@ -12,6 +12,10 @@ function(edgevln_add_test name)
                                           LABELS "${ARG_LABELS}")
 endfunction()
 
+# The Python tests' interpreter: Debian's python3-torch, python3-numpy and python3-pil install
+# for /usr/bin/python3 only.
+set(EDGEVLN_REFERENCE_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch, numpy and PIL")
+
 foreach(domain common model vision llm driver prune sim eval telemetry bench-run quant convert serve train cli parity)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${domain}/CMakeLists.txt)
     add_subdirectory(${domain})

@@ -1,6 +1,4 @@
-# Numerics checked against an independent PyTorch reference (Debian's python3-torch, which
-# installs for /usr/bin/python3 only).
-set(EDGEVLN_REFERENCE_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch, numpy and PIL")
+# Numerics checked against an independent PyTorch reference (Debian's python3-torch).
 set(_parity_args --edgevln $<TARGET_FILE:edgevln-cli> --gguf-py ${EDGEVLN_LLAMA_SOURCE_DIR}/gguf-py
                  --work ${CMAKE_BINARY_DIR}/test-tmp/parity)
 foreach(preset parity-small parity-384)
