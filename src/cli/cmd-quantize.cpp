@@ -19,6 +19,7 @@ void add_quantize_command(CLI::App& app) {
   auto policy = std::make_shared<std::string>("ffn");
   auto fake = std::make_shared<std::string>();
   auto rules = std::make_shared<std::vector<std::string>>();
+  auto metadata = std::make_shared<std::vector<std::string>>();
   auto verbose = std::make_shared<bool>(false);
   cmd->add_option("input", opts->in_path, "LLM GGUF to read")->required();
   cmd->add_option("output", opts->out_path, "GGUF to write")->required();
@@ -29,13 +30,15 @@ void add_quantize_command(CLI::App& app) {
   cmd->add_option("--tensor-type", *rules, "REGEX=TYPE override (first match wins), repeatable");
   cmd->add_option("--fake", *fake,
                   "round to a grid, store F16: int8, int4, nf4, int2 or a ggml type");
+  cmd->add_option("--override-kv", *metadata,
+                  "KEY=TYPE:VALUE (int, float, bool, str) set in the output, repeatable");
   cmd->add_option("--imatrix", opts->imatrix_path, "importance matrix (llama-imatrix output)");
   cmd->add_option("--threads", opts->threads, "threads (0 = all cores)");
   cmd->add_flag("--verbose", *verbose, "list every changed tensor");
   cmd->add_flag("--dry-run", opts->dry_run,
                 "print the bytes per part the output would have (file size within its header's few "
                 "bytes); write nothing");
-  cmd->callback([opts, type, policy, fake, rules, verbose] {
+  cmd->callback([opts, type, policy, fake, rules, metadata, verbose] {
     opts->policy = quant::parse_policy(*policy);
     if (!fake->empty()) {
       if (!type->empty()) throw Error("quantize: --type and --fake exclude each other");
@@ -51,6 +54,8 @@ void add_quantize_command(CLI::App& app) {
         throw Error("--tensor-type: expected REGEX=TYPE, got '" + rule + "'");
       opts->overrides.emplace_back(rule.substr(0, eq), rule.substr(eq + 1));
     }
+    for (const auto& text : *metadata)
+      opts->metadata.push_back(quant::parse_metadata_override(text));
     const auto start = std::chrono::steady_clock::now();
     const bool tty = isatty(fileno(stderr));
     const auto report =

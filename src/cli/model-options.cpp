@@ -1,5 +1,7 @@
 #include "cli/model-options.h"
 
+#include "model/backbone-format.h"
+
 namespace edgevln::cli {
 
 void add_model_options(CLI::App* cmd, ModelArgs& a, bool required) {
@@ -30,14 +32,21 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
       ->capture_default_str();
   cmd->add_option("--max-new-tokens", a.driver.max_new_tokens, "generation limit per call")
       ->capture_default_str();
-  cmd->add_flag("--constrain", a.driver.constrain_to_actions,
-                "restrict decoding to StreamVLN's answer grammar");
-  cmd->add_option("--min-chunk", a.driver.min_chunk_actions,
-                  "fewest actions per chunk with --constrain")
-      ->capture_default_str();
-  cmd->add_option("--max-chunk", a.driver.max_chunk_actions,
-                  "most actions per chunk with --constrain")
-      ->capture_default_str();
+  const DriverOptions defaults;
+  auto* constrain = cmd->add_flag("--constrain", a.constrain,
+                                  "restrict decoding to StreamVLN's answer grammar (default: the "
+                                  "model file's edgevln.driver keys, else off)");
+  cmd->add_flag("--no-constrain", a.no_constrain,
+                "plain greedy decoding whatever the model file says")
+      ->excludes(constrain);
+  cmd->add_option("--min-chunk", a.min_chunk,
+                  "fewest actions per chunk with --constrain (default: the model file's, else " +
+                      std::to_string(defaults.min_chunk_actions) + ")")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-chunk", a.max_chunk,
+                  "most actions per chunk with --constrain (default: the model file's, else " +
+                      std::to_string(defaults.max_chunk_actions) + ")")
+      ->check(CLI::PositiveNumber);
   cmd->add_flag("--random-phrase", a.driver.random_image_phrase,
                 "pick the image phrase at random among StreamVLN's evaluation phrases");
   cmd->add_option("--phrase-seed", a.driver.phrase_seed, "seed of --random-phrase");
@@ -78,6 +87,22 @@ DriverOptions driver_options(const ModelArgs& a) {
     throw Error("--strategy: expected fast or faithful, got '" + a.strategy + "'");
   }
   options.prune.enabled = !a.no_prune;
+  const TrainedDecoding trained =
+      a.model.empty() ? TrainedDecoding{} : read_trained_decoding(GgufFile(a.model));
+  if (a.no_constrain || a.constrain)
+    options.constrain_to_actions = a.constrain;
+  else
+    options.constrain_to_actions =
+        trained.constrain_to_actions.value_or(options.constrain_to_actions);
+  options.min_chunk_actions =
+      a.min_chunk ? a.min_chunk : trained.min_chunk_actions.value_or(options.min_chunk_actions);
+  options.max_chunk_actions =
+      a.max_chunk ? a.max_chunk : trained.max_chunk_actions.value_or(options.max_chunk_actions);
+  if (options.constrain_to_actions && options.min_chunk_actions > options.max_chunk_actions)
+    throw Error("chunk lengths " + std::to_string(options.min_chunk_actions) + ".." +
+                std::to_string(options.max_chunk_actions) + " (--min-chunk/--max-chunk, else " +
+                a.model + "'s " + keys::kDriverMinChunk + "/" + keys::kDriverMaxChunk +
+                "): expected min <= max");
   return options;
 }
 

@@ -16,6 +16,10 @@ struct ModelArgs {
   std::string strategy = "fast";
   int context = 4096, threads = 0, gpu_layers = 0;
   bool vision_gpu = false, no_prune = false, no_repack = false, exact_attention = false;
+  // The answer decoding: given on the command line, else the model file's edgevln.driver.*
+  // keys, else DriverOptions' defaults (0 = not given).
+  bool constrain = false, no_constrain = false;
+  int min_chunk = 0, max_chunk = 0;
   DriverOptions driver;
 };
 
@@ -38,7 +42,8 @@ struct LoadedBackbone {
 };
 // The two models the flags name, without a driver (serve makes one per session).
 LoadedBackbone load_models(const ModelArgs& args);
-// The driver settings the flags name.
+// The driver settings the flags name, with the answer decoding of the --model file where no
+// flag sets it.
 DriverOptions driver_options(const ModelArgs& args);
 // Both models and a driver on them.
 LoadedBackbone load_backbone(const ModelArgs& args);

@@ -175,6 +175,34 @@ VisionConfig read_vision_config(const GgufFile& file) {
   return c;
 }
 
+TrainedDecoding read_trained_decoding(const GgufFile& file) {
+  TrainedDecoding d;
+  if (file.has_key(keys::kDriverConstrain))
+    d.constrain_to_actions = file.get_bool(keys::kDriverConstrain);
+  const auto chunk = [&file](const char* key) -> std::optional<int> {
+    if (!file.has_key(key)) return std::nullopt;
+    const int64_t value = file.get_integer(key);
+    if (value < 1 || value > 64)
+      throw Error(file.path() + ": key '" + key + "' is " + std::to_string(value) +
+                  ", expected 1..64 actions");
+    return static_cast<int>(value);
+  };
+  d.min_chunk_actions = chunk(keys::kDriverMinChunk);
+  d.max_chunk_actions = chunk(keys::kDriverMaxChunk);
+  if (d.min_chunk_actions && d.max_chunk_actions && *d.min_chunk_actions > *d.max_chunk_actions)
+    throw Error(file.path() + ": key '" + keys::kDriverMinChunk + "' (" +
+                std::to_string(*d.min_chunk_actions) + ") exceeds '" + keys::kDriverMaxChunk +
+                "' (" + std::to_string(*d.max_chunk_actions) + ")");
+  return d;
+}
+
+void write_trained_decoding(GgufWriter& w, bool constrain_to_actions, int min_chunk_actions,
+                            int max_chunk_actions) {
+  w.set_bool(keys::kDriverConstrain, constrain_to_actions);
+  w.set_u32(keys::kDriverMinChunk, static_cast<uint32_t>(min_chunk_actions));
+  w.set_u32(keys::kDriverMaxChunk, static_cast<uint32_t>(max_chunk_actions));
+}
+
 void write_llm_config(GgufWriter& w, const LlmConfig& c) {
   w.set_string("general.architecture", "qwen2");
   w.set_u32(keys::kFormatVersion, 1);

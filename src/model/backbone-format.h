@@ -2,6 +2,7 @@
 // and the validation every loader shares, so each mismatch is one error naming file and field.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,11 @@ inline constexpr const char* kProjectorType = "edgevln.projector.type";
 inline constexpr const char* kProjectorGelu = "edgevln.projector.gelu";
 inline constexpr const char* kPoolingMode = "edgevln.pooling.mode";
 inline constexpr const char* kPoolingGrid = "edgevln.pooling.grid";
+// The answer decoding an LLM was trained to (edgevln train-backbone writes them): without it
+// a small trained model's free greedy text is not an answer.
+inline constexpr const char* kDriverConstrain = "edgevln.driver.constrain_to_actions";
+inline constexpr const char* kDriverMinChunk = "edgevln.driver.min_chunk_actions";
+inline constexpr const char* kDriverMaxChunk = "edgevln.driver.max_chunk_actions";
 }  // namespace keys
 
 struct LlmConfig {
@@ -48,6 +54,15 @@ struct VisionConfig {
   uint32_t tokens_per_frame() const { return pooled_grid * pooled_grid; }
 };
 
+// The edgevln.driver.* keys of an LLM file; a field is empty where the file has no key (every
+// file not written by train-backbone). Commands that run a driver take these as their
+// defaults, and a flag on their command line overrides them.
+struct TrainedDecoding {
+  std::optional<bool> constrain_to_actions;
+  std::optional<int> min_chunk_actions, max_chunk_actions;
+};
+TrainedDecoding read_trained_decoding(const GgufFile& file);  // validated: 1 <= min <= max <= 64
+
 // Reads and validates the metadata and every tensor's shape; throws edgevln::Error.
 LlmConfig read_llm_config(const GgufFile& file);
 VisionConfig read_vision_config(const GgufFile& file);
@@ -58,6 +73,8 @@ VisionConfig read_vision_config(const GgufFile& file);
 // and clip.vision.feature_layer = [feature_layer] (without it mtmd runs block_count - 1).
 void write_llm_config(GgufWriter& writer, const LlmConfig& config);
 void write_vision_config(GgufWriter& writer, const VisionConfig& config);
+void write_trained_decoding(GgufWriter& writer, bool constrain_to_actions, int min_chunk_actions,
+                            int max_chunk_actions);
 
 // Tensor names, in one place for the writers and the readers.
 std::string llm_layer_tensor(uint32_t layer, const char* suffix);

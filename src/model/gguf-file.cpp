@@ -91,6 +91,40 @@ float GgufFile::get_f32(const std::string& key) const {
   return gguf_get_val_f32(ctx_, require_key(key, GGUF_TYPE_FLOAT32, "a float32"));
 }
 
+bool GgufFile::get_bool(const std::string& key) const {
+  return gguf_get_val_bool(ctx_, require_key(key, GGUF_TYPE_BOOL, "a bool"));
+}
+
+int64_t GgufFile::get_integer(const std::string& key) const {
+  const int64_t id = gguf_find_key(ctx_, key.c_str());
+  if (id < 0) throw Error(path_ + ": missing key '" + key + "' (expected an integer)");
+  switch (gguf_get_kv_type(ctx_, id)) {
+    case GGUF_TYPE_UINT8:
+      return gguf_get_val_u8(ctx_, id);
+    case GGUF_TYPE_INT8:
+      return gguf_get_val_i8(ctx_, id);
+    case GGUF_TYPE_UINT16:
+      return gguf_get_val_u16(ctx_, id);
+    case GGUF_TYPE_INT16:
+      return gguf_get_val_i16(ctx_, id);
+    case GGUF_TYPE_UINT32:
+      return gguf_get_val_u32(ctx_, id);
+    case GGUF_TYPE_INT32:
+      return gguf_get_val_i32(ctx_, id);
+    case GGUF_TYPE_INT64:
+      return gguf_get_val_i64(ctx_, id);
+    case GGUF_TYPE_UINT64: {
+      const uint64_t value = gguf_get_val_u64(ctx_, id);
+      if (value > static_cast<uint64_t>(INT64_MAX))
+        throw Error(path_ + ": key '" + key + "' is too large");
+      return static_cast<int64_t>(value);
+    }
+    default:
+      throw Error(path_ + ": key '" + key + "' has type " +
+                  gguf_type_name(gguf_get_kv_type(ctx_, id)) + ", expected an integer");
+  }
+}
+
 std::vector<float> GgufFile::get_f32_array(const std::string& key) const {
   const int64_t id = require_key(key, GGUF_TYPE_ARRAY, "an array of float32");
   if (gguf_get_arr_type(ctx_, id) != GGUF_TYPE_FLOAT32)

@@ -34,6 +34,9 @@ class GgufFile {
   std::string get_string(const std::string& key) const;
   uint32_t get_u32(const std::string& key) const;
   float get_f32(const std::string& key) const;
+  bool get_bool(const std::string& key) const;
+  // Any integer type (writers differ: ours write uint32, llama-quantize's overrides int64).
+  int64_t get_integer(const std::string& key) const;
   std::vector<float> get_f32_array(const std::string& key) const;
   size_t get_array_size(const std::string& key) const;
   std::string get_string_or(const std::string& key, const std::string& fallback) const;

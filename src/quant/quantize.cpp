@@ -20,6 +20,27 @@ namespace edgevln::quant {
 
 namespace {
 
+void set_metadata(GgufWriter& writer, const MetadataOverride& m) {
+  using Type = MetadataOverride::Type;
+  switch (m.type) {
+    case Type::Int:  // uint32 where it fits, as our writers and llama.cpp's count keys are
+      if (m.int_value >= 0 && m.int_value <= static_cast<int64_t>(UINT32_MAX))
+        writer.set_u32(m.key, static_cast<uint32_t>(m.int_value));
+      else
+        gguf_set_val_i64(writer.meta(), m.key.c_str(), m.int_value);
+      return;
+    case Type::Float:
+      writer.set_f32(m.key, static_cast<float>(m.float_value));
+      return;
+    case Type::Bool:
+      writer.set_bool(m.key, m.bool_value);
+      return;
+    case Type::Str:
+      writer.set_string(m.key, m.str_value);
+      return;
+  }
+}
+
 bool is_ffn(const std::string& n) {
   static const std::regex re(R"(^blk\.\d+\.ffn_(gate|up|down)\.weight$)");
   return std::regex_match(n, re);
@@ -90,6 +111,49 @@ const char* policy_name(Policy p) {
   return p == Policy::Ffn ? "ffn" : p == Policy::AllLinear ? "all-linear" : "custom";
 }
 
+MetadataOverride parse_metadata_override(const std::string& text) {
+  const std::string what = "--override-kv '" + text + "'";
+  const auto eq = text.find('=');
+  const auto colon = eq == std::string::npos ? eq : text.find(':', eq);
+  if (eq == std::string::npos || eq == 0 || colon == std::string::npos)
+    throw Error(what + ": expected KEY=TYPE:VALUE with TYPE int, float, bool or str");
+  MetadataOverride m;
+  m.key = text.substr(0, eq);
+  const std::string type = text.substr(eq + 1, colon - eq - 1);
+  const std::string value = text.substr(colon + 1);
+  using Type = MetadataOverride::Type;
+  const std::string not_one =
+      what + ": '" + value + "' is not " + (type == "int" ? "an integer (int64)" : "a number");
+  const auto whole = [&](size_t used) {
+    if (value.empty() || used != value.size()) throw Error(not_one);
+  };
+  try {
+    size_t used = 0;
+    if (type == "int") {
+      m.type = Type::Int;
+      m.int_value = std::stoll(value, &used);
+      whole(used);
+    } else if (type == "float") {
+      m.type = Type::Float;
+      m.float_value = std::stod(value, &used);
+      whole(used);
+    } else if (type == "bool") {
+      m.type = Type::Bool;
+      if (value != "true" && value != "false")
+        throw Error(what + ": a bool is true or false, got '" + value + "'");
+      m.bool_value = value == "true";
+    } else if (type == "str") {
+      m.type = Type::Str;
+      m.str_value = value;
+    } else {
+      throw Error(what + ": TYPE '" + type + "' is not int, float, bool or str");
+    }
+  } catch (const std::logic_error&) {  // std::stoll / std::stod: not a number, or out of range
+    throw Error(not_one);
+  }
+  return m;
+}
+
 std::optional<std::string> target_of(const QuantizeOptions& o, const std::string& name,
                                      size_t n_dims) {
   if (n_dims < 2) return std::nullopt;  // norms and biases stay as they are
@@ -102,7 +166,8 @@ std::optional<std::string> target_of(const QuantizeOptions& o, const std::string
     }
     if (std::regex_search(name, re)) return target;
   }
-  const std::string base = o.fake ? o.fake->name() : (o.type < GGML_TYPE_COUNT ? ggml_type_name(o.type) : "");
+  const std::string base =
+      o.fake ? o.fake->name() : (o.type < GGML_TYPE_COUNT ? ggml_type_name(o.type) : "");
   if (o.policy == Policy::Ffn && is_ffn(name)) return base;
   if (o.policy == Policy::AllLinear && is_linear(name)) return base;
   return std::nullopt;
@@ -116,12 +181,13 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
   read_llm_config(in);  // an LLM file of a backbone, validated
   ImportanceMatrix imatrix;
   if (!o.imatrix_path.empty()) imatrix = load_imatrix(o.imatrix_path);
-  const int threads =
-      o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = o.threads > 0
+                          ? o.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
   struct Job {
     const TensorInfo* info;
-    std::optional<Grid> grid;       // fake target
+    std::optional<Grid> grid;  // fake target
     ggml_type out = GGML_TYPE_COUNT;
   };
   std::vector<Job> jobs;
@@ -135,7 +201,8 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
       } else {
         job.out = parse_weight_type(*target, "--tensor-type " + t.name);
       }
-      const ggml_type encode_type = job.grid && job.grid->kind == GridKind::Ggml ? job.grid->ggml : job.out;
+      const ggml_type encode_type =
+          job.grid && job.grid->kind == GridKind::Ggml ? job.grid->ggml : job.out;
       if (t.shape[0] % ggml_blck_size(encode_type) != 0)
         throw Error(o.in_path + ": tensor '" + t.name + "' has rows of " +
                     std::to_string(t.shape[0]) + " values, not a multiple of " +
@@ -162,8 +229,10 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
     }
     report.file_before = std::filesystem::file_size(o.in_path);
     uint64_t delta_before = 0, delta_after = 0;
-    for (const auto& [name, part] : report.parts) delta_before += part.before, delta_after += part.after;
-    report.file_after = report.file_before - delta_before + delta_after;  // header and padding alike
+    for (const auto& [name, part] : report.parts)
+      delta_before += part.before, delta_after += part.after;
+    report.file_after =
+        report.file_before - delta_before + delta_after;  // header and padding alike
     return report;
   }
 
@@ -175,6 +244,7 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
     writer.set_string("edgevln.quant.fake_grid", o.fake->name());
   else if (o.type < GGML_TYPE_COUNT)
     writer.set_string("edgevln.quant.type", ggml_type_name(o.type));
+  for (const auto& m : o.metadata) set_metadata(writer, m);
   for (const auto& j : jobs) writer.declare_tensor(j.info->name, j.out, j.info->shape);
   writer.write_header();
 
@@ -191,8 +261,8 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
     int64_t nrows = 1;
     for (size_t i = 1; i < t.shape.size(); ++i) nrows *= t.shape[i];
     const size_t in_row = ggml_row_size(t.type, n_per_row);
-    const int64_t chunk =
-        std::max<int64_t>(1, (int64_t(32) << 20) / static_cast<int64_t>(std::max<size_t>(1, in_row)));
+    const int64_t chunk = std::max<int64_t>(
+        1, (int64_t(32) << 20) / static_cast<int64_t>(std::max<size_t>(1, in_row)));
     const float* im = nullptr;
     if (auto it = imatrix.find(t.name); it != imatrix.end() && changes) {
       if (static_cast<int64_t>(it->second.size()) != n_per_row)
@@ -217,7 +287,9 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
         auto rows = decode_rows(t.type, raw.data() + static_cast<size_t>(a) * in_row, m, n_per_row);
         if (j.grid) fake_quantize_rows(*j.grid, rows.data(), m, n_per_row, im);
         const auto bytes = encode_rows(j.out, rows.data(), m, n_per_row, j.grid ? nullptr : im);
-        std::copy(bytes.begin(), bytes.end(), out.begin() + static_cast<std::ptrdiff_t>(a) * static_cast<std::ptrdiff_t>(out_row));
+        std::copy(
+            bytes.begin(), bytes.end(),
+            out.begin() + static_cast<std::ptrdiff_t>(a) * static_cast<std::ptrdiff_t>(out_row));
       });
       writer.write_tensor_part(out.data(), out.size());
       written += out.size();
@@ -226,8 +298,9 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
     part.after += written;
     if (changes) {
       ++report.tensors_changed;
-      report.changed.push_back(t.name + ": " + ggml_type_name(t.type) + " -> " +
-                               (j.grid ? "F16 (" + j.grid->name() + " grid)" : ggml_type_name(j.out)));
+      report.changed.push_back(
+          t.name + ": " + ggml_type_name(t.type) + " -> " +
+          (j.grid ? "F16 (" + j.grid->name() + " grid)" : ggml_type_name(j.out)));
     }
     if (progress) progress(t.name, ++done, jobs.size());
   }

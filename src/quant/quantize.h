@@ -20,6 +20,19 @@ enum class Policy { Ffn, AllLinear, Custom };
 Policy parse_policy(const std::string& name);
 const char* policy_name(Policy policy);
 
+// --override-kv KEY=TYPE:VALUE, llama-quantize's syntax: TYPE is int, float, bool (true|false)
+// or str. Set in the output after the input's keys are copied, so it adds or replaces a key.
+struct MetadataOverride {
+  enum class Type { Int, Float, Bool, Str };
+  std::string key;
+  Type type = Type::Str;
+  int64_t int_value = 0;
+  double float_value = 0;
+  bool bool_value = false;
+  std::string str_value;
+};
+MetadataOverride parse_metadata_override(const std::string& text);
+
 struct QuantizeOptions {
   std::string in_path, out_path;
   ggml_type type = GGML_TYPE_COUNT;  // native target; ignored with `fake`
@@ -28,8 +41,9 @@ struct QuantizeOptions {
   // type, or with `fake` a grid name. Applied on top of the policy; 1-D tensors never change.
   std::vector<std::pair<std::string, std::string>> overrides;
   std::optional<Grid> fake;
+  std::vector<MetadataOverride> metadata;
   std::string imatrix_path;
-  int threads = 0;  // 0 = hardware concurrency
+  int threads = 0;       // 0 = hardware concurrency
   bool dry_run = false;  // compute the bytes of every part, write nothing
 };
 

@@ -324,6 +324,7 @@ int run_imitation(const ImitationRunOptions& o) {
     ExportOptions export_options;
     export_options.embedding_type = GGML_TYPE_F16;
     export_options.weight_type = GGML_TYPE_F32;
+    export_options.decoding = driver_options;  // what the window sequences were built with
     trainer->export_gguf(dir + "/llm.gguf", export_options);
     if (!o.val_path.empty()) {
       auto llm = LanguageModel::load(dir + "/llm.gguf", LanguageModel::Options{}, runtime);

@@ -1,6 +1,7 @@
 #include "train/llm-export.h"
 
 #include "gguf.h"
+#include "model/backbone-format.h"
 #include "model/gguf-writer.h"
 #include "model/tensor-encode.h"
 
@@ -13,6 +14,8 @@ void export_llm_gguf(const GgufFile& init, const LlmWeights& weights, const std:
   // Not the synthesizer's file any more: `edgevln synth` must not take it for its own output.
   gguf_remove_key(writer.meta(), "edgevln.synth.recipe");
   gguf_set_val_i64(writer.meta(), "edgevln.train.step", step);
+  write_trained_decoding(writer, options.decoding.constrain_to_actions,
+                         options.decoding.min_chunk_actions, options.decoding.max_chunk_actions);
   auto type_of = [&](const ggml_tensor* t) {
     if (t == weights.token_embd()) return options.embedding_type;
     return ggml_n_dims(t) >= 2 ? options.weight_type : GGML_TYPE_F32;

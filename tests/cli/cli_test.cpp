@@ -144,6 +144,57 @@ TEST(Cli, DriverRunsRecordedFramesAndClosedLoop) {
       << r.output;
 }
 
+// A trained file's edgevln.driver.* keys (here set with quantize --override-kv) are the
+// decoding defaults of every command that runs it; flags still override them.
+TEST(Cli, AnswerDecodingComesFromTheModelFileUnlessAFlagSetsIt) {
+  const auto files = edgevln::test::tiny_backbone();
+  const auto dir = edgevln::test::scratch_dir("cli-decoding");
+  std::filesystem::remove_all(dir + "/rec");
+  CliRun r = run("episodes --split val_unseen --count 1 --seed 4 --out " + dir + "/ep.json.gz");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = run("record --episodes " + dir + "/ep.json.gz --episode-id 1 --max-frames 5 --width 160 " +
+          "--height 120 --out " + dir + "/rec");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string plain = dir + "/plain.gguf", keyed = dir + "/keyed.gguf";
+  ASSERT_EQ(run("quantize " + files.llm_path + " " + plain + " --type q8_0").status, 0);
+  r = run("quantize " + files.llm_path + " " + keyed +
+          " --type q8_0 --override-kv edgevln.driver.constrain_to_actions=bool:true"
+          " --override-kv edgevln.driver.min_chunk_actions=int:4"
+          " --override-kv edgevln.driver.max_chunk_actions=int:4");
+  ASSERT_EQ(r.status, 0) << r.output;
+  // The step logs without their timings.
+  const auto steps = [&](const std::string& llm, const std::string& flags) {
+    const std::string out = dir + "/steps.jsonl";
+    const CliRun s = run("run --model " + llm + " --vision " + files.vision_path + " --frames " +
+                         dir + "/rec --threads 1 --out " + out + " " + flags);
+    EXPECT_EQ(s.status, 0) << s.output;
+    std::vector<nlohmann::json> lines;
+    std::istringstream in(edgevln::read_file(out));
+    for (std::string line; std::getline(in, line);) {
+      lines.push_back(nlohmann::json::parse(line));
+      lines.back().erase("ms");
+    }
+    return lines;
+  };
+  const auto from_keys = steps(keyed, "");
+  ASSERT_EQ(from_keys.size(), 5u);
+  for (const auto& s : from_keys) {
+    if (s["generated"].get<bool>()) {
+      EXPECT_EQ(s["chunk"].size(), 4u) << s.dump();
+    }
+  }
+  EXPECT_EQ(from_keys, steps(plain, "--constrain --min-chunk 4 --max-chunk 4"));
+  const auto unconstrained = steps(plain, "");
+  EXPECT_NE(from_keys, unconstrained);
+  EXPECT_EQ(steps(keyed, "--no-constrain"), unconstrained);
+  EXPECT_EQ(steps(keyed, "--min-chunk 2 --max-chunk 3"),
+            steps(plain, "--constrain --min-chunk 2 --max-chunk 3"));
+  expect_clean_failure(run("run --model " + keyed + " --vision " + files.vision_path +
+                           " --frames " + dir + "/rec --max-chunk 2"),
+                       "chunk lengths 4..2 (--min-chunk/--max-chunk, else " + keyed +
+                           "'s edgevln.driver.min_chunk_actions");
+}
+
 // `edgevln whiten-vision` on frames of the episodes' houses: the file it writes loads and
 // pairs with the LLM, and bad input names the problem and writes nothing.
 TEST(Cli, WhitenVisionWritesALoadableTower) {

@@ -19,8 +19,8 @@ import sys
 import numpy as np
 from PIL import Image
 
-DRIVER_FLAGS = ["--threads", "1", "--constrain", "--min-chunk", "4", "--max-chunk", "4",
-                "--voxel", "1.0"]
+# The shipped file's edgevln.driver keys set its answer decoding for both.
+DRIVER_FLAGS = ["--threads", "1", "--voxel", "1.0"]
 TOKEN = "habitat-client-test"
 # The step fields that depend on the observation and the model; "ms" is timing.
 COMPARED = ("step", "action", "generated", "window_start", "chunk", "text", "prefill_tokens",

@@ -159,6 +159,47 @@ TEST(Gguf, KeyAndTensorErrorsNameTheField) {
   expect_error([&] { file.require_tensor("a", {3, 2}, {GGML_TYPE_F16}); }, "expected f16");
 }
 
+TEST(Backbone, TrainedDecodingKeysAreReadAndValidated) {
+  const auto dir = test::scratch_dir("gguf-decoding");
+  const auto file_with = [&](const std::string& name,
+                             const std::function<void(GgufWriter&)>& keys) {
+    const std::string path = dir + "/" + name + ".gguf";
+    GgufWriter w(path);
+    keys(w);
+    w.write_header();
+    w.finish();
+    return path;
+  };
+  const TrainedDecoding none =
+      read_trained_decoding(GgufFile(file_with("none", [](GgufWriter&) {})));
+  EXPECT_FALSE(none.constrain_to_actions || none.min_chunk_actions || none.max_chunk_actions);
+  const TrainedDecoding four = read_trained_decoding(
+      GgufFile(file_with("four", [](GgufWriter& w) { write_trained_decoding(w, true, 4, 4); })));
+  EXPECT_EQ(four.constrain_to_actions, true);
+  EXPECT_EQ(four.min_chunk_actions, 4);
+  EXPECT_EQ(four.max_chunk_actions, 4);
+  // llama-quantize-style overrides store integers as int64: read the same.
+  const std::string wide = file_with(
+      "wide", [](GgufWriter& w) { gguf_set_val_i64(w.meta(), keys::kDriverMaxChunk, 6); });
+  EXPECT_EQ(read_trained_decoding(GgufFile(wide)).max_chunk_actions, 6);
+  const std::string text =
+      file_with("text", [](GgufWriter& w) { w.set_string(keys::kDriverConstrain, "yes"); });
+  expect_error([&] { read_trained_decoding(GgufFile(text)); },
+               text + ": key 'edgevln.driver.constrain_to_actions' has type str, expected a bool");
+  const std::string zero =
+      file_with("zero", [](GgufWriter& w) { w.set_u32(keys::kDriverMinChunk, 0); });
+  expect_error([&] { read_trained_decoding(GgufFile(zero)); },
+               "'edgevln.driver.min_chunk_actions' is 0, expected 1..64 actions");
+  const std::string crossed =
+      file_with("crossed", [](GgufWriter& w) { write_trained_decoding(w, true, 5, 4); });
+  expect_error(
+      [&] { read_trained_decoding(GgufFile(crossed)); },
+      "'edgevln.driver.min_chunk_actions' (5) exceeds 'edgevln.driver.max_chunk_actions' (4)");
+  const std::string floating =
+      file_with("float", [](GgufWriter& w) { w.set_f32(keys::kDriverMaxChunk, 4); });
+  expect_error([&] { read_trained_decoding(GgufFile(floating)); }, "expected an integer");
+}
+
 TEST(Backbone, SynthTinyValidatesAndSwappedRolesAreRejected) {
   const auto files = test::tiny_backbone();
   GgufFile llm(files.llm_path), vision(files.vision_path);

@@ -29,7 +29,9 @@ std::vector<float> random_rows(int64_t nrows, int64_t n, uint32_t seed) {
   return v;
 }
 
-float f16_ulp(float x) { return std::fabs(x) * 0x1.0p-11f + 0x1.0p-24f; }
+float f16_ulp(float x) {
+  return std::fabs(x) * 0x1.0p-11f + 0x1.0p-24f;
+}
 
 std::vector<uint8_t> bytes_of(const GgufFile& f, const std::string& name) {
   const auto* t = f.find_tensor(name);
@@ -38,7 +40,9 @@ std::vector<uint8_t> bytes_of(const GgufFile& f, const std::string& name) {
   return raw;
 }
 
-bool is_ffn(const std::string& name) { return tensor_part(name) == "llm.ffn"; }
+bool is_ffn(const std::string& name) {
+  return tensor_part(name) == "llm.ffn";
+}
 
 // A small qwen2 LLM file (2 layers, width 256, FFN 512, a 256-token stand-in vocabulary): the
 // quantizer's tests need the layout, not the tokenizer. Matrices F16, norms and biases F32.
@@ -52,18 +56,26 @@ const std::string& mini_llm() {
     for (auto& n : names) tokens.push_back(n.c_str());
     std::vector<int32_t> types(256, 1);
     gguf_set_arr_str(w.meta(), "tokenizer.ggml.tokens", tokens.data(), tokens.size());
-    gguf_set_arr_data(w.meta(), "tokenizer.ggml.token_type", GGUF_TYPE_INT32, types.data(), types.size());
+    gguf_set_arr_data(w.meta(), "tokenizer.ggml.token_type", GGUF_TYPE_INT32, types.data(),
+                      types.size());
     write_llm_config(w, {2, 256, 512, 4, 2, 256, 4096, 1e-6f, 1e6f});
     w.set_string("edgevln.synth.recipe", "mini");
-    std::vector<std::pair<std::string, std::vector<int64_t>>> plan = {{"token_embd.weight", {256, 256}}};
+    std::vector<std::pair<std::string, std::vector<int64_t>>> plan = {
+        {"token_embd.weight", {256, 256}}};
     for (uint32_t l = 0; l < 2; ++l) {
       auto n = [&](const char* s) { return llm_layer_tensor(l, s); };
-      plan.insert(plan.end(), {{n("attn_norm.weight"), {256}}, {n("attn_q.weight"), {256, 256}},
-                               {n("attn_q.bias"), {256}}, {n("attn_k.weight"), {256, 128}},
-                               {n("attn_k.bias"), {128}}, {n("attn_v.weight"), {256, 128}},
-                               {n("attn_v.bias"), {128}}, {n("attn_output.weight"), {256, 256}},
-                               {n("ffn_norm.weight"), {256}}, {n("ffn_gate.weight"), {256, 512}},
-                               {n("ffn_up.weight"), {256, 512}}, {n("ffn_down.weight"), {512, 256}}});
+      plan.insert(plan.end(), {{n("attn_norm.weight"), {256}},
+                               {n("attn_q.weight"), {256, 256}},
+                               {n("attn_q.bias"), {256}},
+                               {n("attn_k.weight"), {256, 128}},
+                               {n("attn_k.bias"), {128}},
+                               {n("attn_v.weight"), {256, 128}},
+                               {n("attn_v.bias"), {128}},
+                               {n("attn_output.weight"), {256, 256}},
+                               {n("ffn_norm.weight"), {256}},
+                               {n("ffn_gate.weight"), {256, 512}},
+                               {n("ffn_up.weight"), {256, 512}},
+                               {n("ffn_down.weight"), {512, 256}}});
     }
     plan.push_back({"output_norm.weight", {256}});
     plan.push_back({"output.weight", {256, 256}});
@@ -74,7 +86,8 @@ const std::string& mini_llm() {
     for (const auto& [name, shape] : plan) {
       const int64_t rows = shape.size() == 1 ? 1 : shape[1];
       const auto v = random_rows(rows, shape[0], seed++);
-      const auto bytes = encode_rows(shape.size() == 1 ? GGML_TYPE_F32 : GGML_TYPE_F16, v.data(), rows, shape[0]);
+      const auto bytes =
+          encode_rows(shape.size() == 1 ? GGML_TYPE_F32 : GGML_TYPE_F16, v.data(), rows, shape[0]);
       w.write_tensor(name, bytes.data(), bytes.size());
     }
     w.finish();
@@ -179,6 +192,46 @@ TEST(Quantize, FfnPolicyLeavesEveryOtherTensorByteIdentical) {
   EXPECT_FALSE(out.has_key("edgevln.synth.recipe"));
 }
 
+TEST(Quantize, OverrideKvSetsKeysAndRefusesBadText) {
+  QuantizeOptions o;
+  o.type = GGML_TYPE_Q8_0;
+  for (const char* text :
+       {"edgevln.driver.constrain_to_actions=bool:true", "edgevln.driver.min_chunk_actions=int:4",
+        "edgevln.driver.max_chunk_actions=int:4", "test.negative=int:-3", "test.scale=float:0.5",
+        "general.name=str:renamed: a=b", "edgevln.quant.policy=str:mine"})
+    o.metadata.push_back(parse_metadata_override(text));
+  GgufFile out(quantized("override-kv", o));
+  const TrainedDecoding d = read_trained_decoding(out);
+  EXPECT_EQ(d.constrain_to_actions, true);
+  EXPECT_EQ(d.min_chunk_actions, 4);
+  EXPECT_EQ(d.max_chunk_actions, 4);
+  EXPECT_EQ(out.get_integer("test.negative"), -3);
+  EXPECT_EQ(out.get_f32("test.scale"), 0.5f);
+  EXPECT_EQ(out.get_string("general.name"), "renamed: a=b");  // the value may hold = and :
+  EXPECT_EQ(out.get_string("edgevln.quant.policy"), "mine");  // set last: it replaces
+  EXPECT_EQ(GgufFile(mini_llm()).tensors().size(), out.tensors().size());
+
+  for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
+           {"key", "expected KEY=TYPE:VALUE"},
+           {"=int:1", "expected KEY=TYPE:VALUE"},
+           {"key=int", "expected KEY=TYPE:VALUE"},
+           {"key=int:4x", "'4x' is not an integer"},
+           {"key=int:", "'' is not an integer"},
+           {"key=int:99999999999999999999", "is not an integer (int64)"},
+           {"key=float:fast", "'fast' is not a number"},
+           {"key=bool:yes", "a bool is true or false, got 'yes'"},
+           {"key=list:1", "TYPE 'list' is not int, float, bool or str"}}) {
+    try {
+      parse_metadata_override(text);
+      ADD_FAILURE() << text << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("--override-kv '" + text + "'"), std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Quantize, PoliciesAndOverridesChooseTheTensors) {
   QuantizeOptions o;
   o.type = GGML_TYPE_Q8_0;
@@ -235,7 +288,8 @@ TEST(Quantize, ImportanceMatrixIsRequiredWhereTheTypeNeedsOne) {
     for (const auto& t : in.tensors())
       if (is_ffn(t.name)) {
         std::vector<float> sums(static_cast<size_t>(t.shape[0]));
-        for (size_t i = 0; i < sums.size(); ++i) sums[i] = 10.0f * (1.0f + static_cast<float>(i % 7));
+        for (size_t i = 0; i < sums.size(); ++i)
+          sums[i] = 10.0f * (1.0f + static_cast<float>(i % 7));
         data.push_back({t.name + ".in_sum2", sums});
         data.push_back({t.name + ".counts", {10.0f}});
       }
@@ -258,7 +312,8 @@ TEST(Quantize, QuantizedFileLoadsAndRunsInTheDriver) {
   options.context = 512;
   auto llm = LanguageModel::load(path, options);
   std::vector<float> frame(16 * 256);
-  for (size_t i = 0; i < frame.size(); ++i) frame[i] = 0.01f * static_cast<float>((i * 37) % 101) - 0.3f;
+  for (size_t i = 0; i < frame.size(); ++i)
+    frame[i] = 0.01f * static_cast<float>((i * 37) % 101) - 0.3f;
   llm->append(first_turn("Go to the kitchen.", {}, frame, false));
   const auto gen = llm->generate(3, {151645});
   EXPECT_EQ(gen.tokens.size(), 3u);
@@ -281,6 +336,7 @@ TEST(Quantize, DryRunPredictsTheBytesOfEveryPart) {
     EXPECT_EQ(predicted.parts.at(part).after, bytes.after) << part;
   }
   // The header differs by the keys the real run adds (a few dozen bytes).
-  EXPECT_NEAR(static_cast<double>(predicted.file_after), static_cast<double>(real.file_after), 4096);
+  EXPECT_NEAR(static_cast<double>(predicted.file_after), static_cast<double>(real.file_after),
+              4096);
   EXPECT_EQ(predicted.tensors_changed, real.tensors_changed);
 }
