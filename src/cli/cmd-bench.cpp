@@ -168,6 +168,14 @@ void add_bench_command(CLI::App& app) {
     axes->gpu_available = has_gpu_device();
     const auto configs = bench::expand_sweep(*axes);
     const std::vector<std::string> forwarded = given_driver_options(*cmd);
+    // Each backbone decodes as the flags say, else as its file's edgevln.driver keys: check
+    // and show that before the first child starts.
+    for (const auto& b : axes->backbones) {
+      ModelArgs probe = *driver;
+      probe.model = b.llm;
+      std::fprintf(stderr, "%s: answer decoding: %s\n", b.llm.c_str(),
+                   decoding_summary(driver_options(probe)).c_str());
+    }
     const size_t steps =
         replay->max_frames == 0 ? frames.size() : std::min(frames.size(), replay->max_frames);
 

@@ -60,6 +60,7 @@ void add_serve_command(CLI::App& app) {
     serve::Server server(*models.vision, *models.llm, options, *o);
     const int port = server.bind();
     std::printf("edgevln serve: listening on http://%s:%d\n", o->host.c_str(), port);
+    std::printf("edgevln serve: answer decoding: %s\n", decoding_summary(options).c_str());
     std::fflush(stdout);
     std::atomic<bool> signalled{false};
     std::thread waiter([&] {

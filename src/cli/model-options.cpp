@@ -33,20 +33,23 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->add_option("--max-new-tokens", a.driver.max_new_tokens, "generation limit per call")
       ->capture_default_str();
   const DriverOptions defaults;
+  // No --constrain=false: a value would read as "not given" and fall back to the file's key.
   auto* constrain = cmd->add_flag("--constrain", a.constrain,
                                   "restrict decoding to StreamVLN's answer grammar (default: the "
-                                  "model file's edgevln.driver keys, else off)");
+                                  "model file's edgevln.driver keys, else off)")
+                        ->disable_flag_override();
   cmd->add_flag("--no-constrain", a.no_constrain,
                 "plain greedy decoding whatever the model file says")
+      ->disable_flag_override()
       ->excludes(constrain);
   cmd->add_option("--min-chunk", a.min_chunk,
                   "fewest actions per chunk with --constrain (default: the model file's, else " +
                       std::to_string(defaults.min_chunk_actions) + ")")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 64));
   cmd->add_option("--max-chunk", a.max_chunk,
                   "most actions per chunk with --constrain (default: the model file's, else " +
                       std::to_string(defaults.max_chunk_actions) + ")")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 64));
   cmd->add_flag("--random-phrase", a.driver.random_image_phrase,
                 "pick the image phrase at random among StreamVLN's evaluation phrases");
   cmd->add_option("--phrase-seed", a.driver.phrase_seed, "seed of --random-phrase");
@@ -104,6 +107,12 @@ DriverOptions driver_options(const ModelArgs& a) {
                 a.model + "'s " + keys::kDriverMinChunk + "/" + keys::kDriverMaxChunk +
                 "): expected min <= max");
   return options;
+}
+
+std::string decoding_summary(const DriverOptions& o) {
+  if (!o.constrain_to_actions) return "plain greedy (not constrained to the answer grammar)";
+  return "constrained to the answer grammar, " + std::to_string(o.min_chunk_actions) + ".." +
+         std::to_string(o.max_chunk_actions) + " actions per chunk";
 }
 
 LoadedBackbone load_models(const ModelArgs& a) {

@@ -45,6 +45,8 @@ LoadedBackbone load_models(const ModelArgs& args);
 // The driver settings the flags name, with the answer decoding of the --model file where no
 // flag sets it.
 DriverOptions driver_options(const ModelArgs& args);
+// One line for logs: how the driver decodes under these settings.
+std::string decoding_summary(const DriverOptions& options);
 // Both models and a driver on them.
 LoadedBackbone load_backbone(const ModelArgs& args);
 

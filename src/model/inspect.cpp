@@ -114,6 +114,18 @@ InspectReport inspect_files(const std::vector<std::string>& paths) {
             << ", heads " << c.n_head << "/" << c.n_head_kv << " (head dim " << c.n_embd / c.n_head
             << "), vocab " << c.n_vocab << ", RMSNorm eps " << c.rms_eps << ", RoPE theta "
             << c.rope_theta << "\n";
+        const TrainedDecoding d = read_trained_decoding(file);
+        if (d.constrain_to_actions || d.min_chunk_actions || d.max_chunk_actions) {
+          const auto number = [](const std::optional<int>& v) {
+            return v ? std::to_string(*v) : std::string("unset");
+          };
+          out << "  answer decoding (edgevln.driver keys): constrain "
+              << (d.constrain_to_actions ? (*d.constrain_to_actions ? "true" : "false") : "unset")
+              << ", chunks " << number(d.min_chunk_actions) << ".." << number(d.max_chunk_actions)
+              << " actions\n";
+        } else {
+          out << "  answer decoding: no edgevln.driver keys (plain greedy unless --constrain)\n";
+        }
         describe_parts(file, out);
         check_action_tokens(path, out, report.errors);
         llm = std::make_unique<LlmConfig>(c);

@@ -3,6 +3,9 @@
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
+#include <cctype>
+#include <cfloat>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -121,11 +124,14 @@ MetadataOverride parse_metadata_override(const std::string& text) {
   m.key = text.substr(0, eq);
   const std::string type = text.substr(eq + 1, colon - eq - 1);
   const std::string value = text.substr(colon + 1);
+  if (m.key == "general.alignment")  // ggml lays the tensor data out by it: not a free key
+    throw Error(what + ": general.alignment cannot be overridden");
   using Type = MetadataOverride::Type;
   const std::string not_one =
       what + ": '" + value + "' is not " + (type == "int" ? "an integer (int64)" : "a number");
   const auto whole = [&](size_t used) {
-    if (value.empty() || used != value.size()) throw Error(not_one);
+    if (value.empty() || std::isspace(static_cast<unsigned char>(value[0])) || used != value.size())
+      throw Error(not_one);
   };
   try {
     size_t used = 0;
@@ -137,6 +143,8 @@ MetadataOverride parse_metadata_override(const std::string& text) {
       m.type = Type::Float;
       m.float_value = std::stod(value, &used);
       whole(used);
+      if (!std::isfinite(m.float_value) || std::fabs(m.float_value) > FLT_MAX)
+        throw Error(what + ": " + value + " is not a finite float32");
     } else if (type == "bool") {
       m.type = Type::Bool;
       if (value != "true" && value != "false")
@@ -151,6 +159,12 @@ MetadataOverride parse_metadata_override(const std::string& text) {
   } catch (const std::logic_error&) {  // std::stoll / std::stod: not a number, or out of range
     throw Error(not_one);
   }
+  // The keys the driver reads: a file that every command would refuse is refused here.
+  if (m.key == keys::kDriverConstrain && m.type != Type::Bool)
+    throw Error(what + ": " + keys::kDriverConstrain + " is a bool");
+  if ((m.key == keys::kDriverMinChunk || m.key == keys::kDriverMaxChunk) &&
+      (m.type != Type::Int || m.int_value < 1 || m.int_value > 64))
+    throw Error(what + ": " + m.key + " is an int in 1..64");
   return m;
 }
 

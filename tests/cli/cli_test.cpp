@@ -363,16 +363,24 @@ TEST(Cli, BenchRejectsBadInputClearly) {
   if (std::none_of(devices.begin(), devices.end(), [](const auto& d) { return d.gpu; }))
     expect_clean_failure(run("bench" + model + " --gpu-layers 0,4"),
                          "--gpu-layers 4: this build has no GPU backend");
-  // A broken weight file fails in the child; the parent names the configuration.
+  // A file that is no GGUF fails in the parent, which reads each LLM's decoding keys first.
   std::filesystem::create_directories(dir + "/junk");
   edgevln::write_file_atomic(dir + "/junk/llm.gguf", std::string(1000, 'x'));
   const CliRun junk = run("bench --model " + dir + "/junk/llm.gguf --vision " + files.vision_path +
                           " --max-frames 2");
-  expect_clean_failure(junk, "not a GGUF file");
-  EXPECT_NE(
-      junk.output.find("junk fast gpu0 stop-off, repeat 1: the child process exited with status 1"),
-      std::string::npos)
-      << junk.output;
+  expect_clean_failure(junk, dir + "/junk/llm.gguf: not a GGUF file");
+  EXPECT_EQ(junk.output.find("[config 1/1"), std::string::npos) << junk.output;
+  // A GGUF that is no LLM fails when the child loads it; the parent names the configuration.
+  std::filesystem::create_directories(dir + "/swapped");
+  std::filesystem::copy_file(files.vision_path, dir + "/swapped/llm.gguf",
+                             std::filesystem::copy_options::overwrite_existing);
+  const CliRun swapped = run("bench --model " + dir + "/swapped/llm.gguf --vision " +
+                             files.vision_path + " --max-frames 2");
+  expect_clean_failure(swapped, "is 'clip', expected 'qwen2'");
+  EXPECT_NE(swapped.output.find(
+                "swapped fast gpu0 stop-off, repeat 1: the child process exited with status 1"),
+            std::string::npos)
+      << swapped.output;
 }
 
 // `make demo`: the shipped reference model in closed loop (one episode here; the demo's own

@@ -84,11 +84,12 @@ class ReplayEnv:
 
         def get_agent_state(self):
             m = self.env.frames[self.env.index]["camera_to_world"]
-            state = type("State", (), {})()
-            state.position = [m[3], m[7], m[11]]
-            state.rotation = rotation_of(m)
-            state.sensor_states = {}
-            return state
+            pose = type("Pose", (), {})
+            camera, body = pose(), pose()
+            camera.position, camera.rotation = [m[3], m[7], m[11]], rotation_of(m)
+            body.position, body.rotation = [m[3], 0.0, m[11]], Quaternion(1.0, 0.0, 0.0, 0.0)
+            body.sensor_states = {"rgb": camera, "depth": camera}  # the body stands on the floor
+            return body
 
     def __init__(self, meta, frames, episode_ids, length):
         self.meta, self.frames, self.length = meta, frames[:length], length
@@ -98,6 +99,8 @@ class ReplayEnv:
         self.current_episode = None
         self.index = 0
         self.episode_over = False
+        self.metrics = {"success": 0.0, "spl": 0.0, "oracle_success": 1.0, "path_length": 3.25,
+                        "ndtw": 0.5}
 
     def observation(self):
         f = self.frames[self.index]
@@ -110,15 +113,13 @@ class ReplayEnv:
         return self.observation()
 
     def step(self, action):
-        check(action["action"] in ("STOP", "MOVE_FORWARD", "TURN_LEFT", "TURN_RIGHT"),
-              f"env.step got {action!r}")
+        check(action in (0, 1, 2, 3), f"env.step got {action!r}, expected a VLN-CE action code")
         self.index += 1
         self.episode_over = self.index + 1 >= self.length
         return self.observation()
 
     def get_metrics(self):
-        return {"success": 0.0, "spl": 0.0, "oracle_success": 1.0,
-                "distance_to_goal": self.meta["ne"], "path_length": 3.25, "ndtw": 0.5}
+        return dict(self.metrics, distance_to_goal=self.meta["ne"])
 
 
 def start_server(args):
@@ -169,10 +170,14 @@ def main():
 
         # The protocol: every frame, every reply field as the native replay.
         session = client.open_session(meta["instruction"])
-        check_replies([client.step(session, f["rgb"], depth_m=f["depth"],
-                                   pose={"camera_to_world": f["camera_to_world"]},
-                                   intrinsics=f["intrinsics"]) for f in frames], "direct steps")
+        direct = [client.step(session, f["rgb"], depth_m=f["depth"],
+                              pose={"camera_to_world": f["camera_to_world"]},
+                              intrinsics=f["intrinsics"]) for f in frames]
+        check_replies(direct, "direct steps")
         client.close_session(session)
+        # The server decodes as the model file's edgevln.driver keys say (4-action answers).
+        check(all(len(r["chunk"]) == 4 for r in direct if r["generated"]),
+              "the server's chunks are not all 4 actions long")
 
         # The episode loop: Habitat-shaped episodes (pose as position + quaternion), resume, shards.
         length = 40
@@ -202,6 +207,21 @@ def main():
         hc.evaluate(ReplayEnv(meta, frames, [82, 83, 84], length), client, out, hfov_deg=meta["hfov_deg"])
         ids = [json.loads(line)["episode_id"] for line in open(out)]
         check(ids == [82, 83, 84], f"resumed run: episode ids {ids}, expected [82, 83, 84]")
+        check(all(r["tl"] == 3.25 and r["ndtw"] == 0.5 for r in map(json.loads, open(out))),
+              "the optional measures did not reach the records")
+        partial = ReplayEnv(meta, frames, [90, 91], 4)
+        partial.metrics = {"success": 0.0, "spl": 0.0, "oracle_success": 0.0}  # no tl, no ndtw
+        hc.evaluate(partial, client, os.path.join(args.work, "partial.jsonl"), hfov_deg=meta["hfov_deg"])
+        records = [json.loads(line) for line in open(os.path.join(args.work, "partial.jsonl"))]
+        check(len(records) == 2 and all("tl" not in r and "ndtw" not in r for r in records),
+              f"records without the optional measures: {records}")
+        unmeasured = ReplayEnv(meta, frames, [92], 4)
+        unmeasured.metrics = {"success": 0.0}
+        try:
+            hc.evaluate(unmeasured, client, os.path.join(args.work, "unmeasured.jsonl"))
+            check(False, "a config without spl and oracle_success was accepted")
+        except RuntimeError as e:
+            check("measures no spl, oracle_success" in str(e), f"error message: {e}")
         shard = os.path.join(args.work, "shard.jsonl")
         hc.evaluate(ReplayEnv(meta, frames, [82, 83, 84], 8), client, shard, shard="1/2",
                     hfov_deg=meta["hfov_deg"])

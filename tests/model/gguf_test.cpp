@@ -195,6 +195,13 @@ TEST(Backbone, TrainedDecodingKeysAreReadAndValidated) {
   expect_error(
       [&] { read_trained_decoding(GgufFile(crossed)); },
       "'edgevln.driver.min_chunk_actions' (5) exceeds 'edgevln.driver.max_chunk_actions' (4)");
+  const std::string negative = file_with("negative", [](GgufWriter& w) {
+    gguf_set_val_i32(w.meta(), keys::kDriverMinChunk, -2);
+    gguf_set_val_u64(w.meta(), "test.huge", UINT64_MAX);
+  });
+  expect_error([&] { read_trained_decoding(GgufFile(negative)); }, "is -2, expected 1..64 actions");
+  EXPECT_EQ(GgufFile(negative).get_integer(keys::kDriverMinChunk), -2);
+  expect_error([&] { GgufFile(negative).get_integer("test.huge"); }, "'test.huge' is too large");
   const std::string floating =
       file_with("float", [](GgufWriter& w) { w.set_f32(keys::kDriverMaxChunk, 4); });
   expect_error([&] { read_trained_decoding(GgufFile(floating)); }, "expected an integer");

@@ -220,7 +220,15 @@ TEST(Quantize, OverrideKvSetsKeysAndRefusesBadText) {
            {"key=int:99999999999999999999", "is not an integer (int64)"},
            {"key=float:fast", "'fast' is not a number"},
            {"key=bool:yes", "a bool is true or false, got 'yes'"},
-           {"key=list:1", "TYPE 'list' is not int, float, bool or str"}}) {
+           {"key=list:1", "TYPE 'list' is not int, float, bool or str"},
+           {"key=int: 4", "' 4' is not an integer"},
+           {"key=float:nan", "nan is not a finite float32"},
+           {"key=float:inf", "inf is not a finite float32"},
+           {"key=float:1e39", "1e39 is not a finite float32"},
+           {"general.alignment=int:64", "general.alignment cannot be overridden"},
+           {"edgevln.driver.constrain_to_actions=int:1", "constrain_to_actions is a bool"},
+           {"edgevln.driver.min_chunk_actions=int:0", "min_chunk_actions is an int in 1..64"},
+           {"edgevln.driver.max_chunk_actions=str:4", "max_chunk_actions is an int in 1..64"}}) {
     try {
       parse_metadata_override(text);
       ADD_FAILURE() << text << " was accepted";

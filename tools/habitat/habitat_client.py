@@ -35,7 +35,10 @@ import zlib
 
 import numpy as np
 
-ACTION_NAMES = {0: "STOP", 1: "MOVE_FORWARD", 2: "TURN_LEFT", 3: "TURN_RIGHT"}
+ACTION_CODES = (0, 1, 2, 3)  # VLN-CE's: STOP, MOVE_FORWARD, TURN_LEFT, TURN_RIGHT
+# Habitat's measures behind results.jsonl's required fields, and the optional ones.
+REQUIRED_METRICS = {"success": "success", "spl": "spl", "os": "oracle_success", "ne": "distance_to_goal"}
+OPTIONAL_METRICS = {"tl": "path_length", "ndtw": "ndtw"}
 
 
 class ServerError(RuntimeError):
@@ -123,7 +126,7 @@ class EdgeVlnClient:
         if intrinsics is not None:
             body["intrinsics"] = intrinsics
         reply = self._request("POST", f"/v1/sessions/{session}/step", body)
-        if reply.get("action") not in ACTION_NAMES:
+        if reply.get("action") not in ACTION_CODES:
             raise ServerError(f"step reply: expected an action 0-3, got {reply.get('action')!r}")
         return reply
 
@@ -170,6 +173,15 @@ def shard_of(episodes, shard, limit):
     return mine[:limit] if limit > 0 else mine
 
 
+def camera_pose(env, sensor):
+    """The RGB sensor's pose (not the agent body's, which stands on the floor)."""
+    states = env.sim.get_agent_state().sensor_states
+    if sensor not in states:
+        raise RuntimeError(f"the agent has no sensor '{sensor}' (it has {sorted(states)}): "
+                           "pass the RGB sensor's uuid with --sensor")
+    return habitat_pose(states[sensor].position, states[sensor].rotation)
+
+
 def run_episode(env, client, max_steps, hfov_deg, depth_to_metres, sensor="rgb"):
     """One episode: Habitat steps, the server decides. Returns the actions taken."""
     obs = env.reset()
@@ -180,39 +192,53 @@ def run_episode(env, client, max_steps, hfov_deg, depth_to_metres, sensor="rgb")
         for _ in range(max_steps):
             depth = depth_to_metres(obs["depth"]) if "depth" in obs else None
             height, width = (obs["rgb"] if depth is None else depth).shape[:2]  # the depth's pixels
-            state = env.sim.get_agent_state()
-            camera = state.sensor_states.get(sensor, state)
-            reply = client.step(session, obs["rgb"], depth_m=depth,
-                                pose=habitat_pose(camera.position, camera.rotation),
+            reply = client.step(session, obs["rgb"], depth_m=depth, pose=camera_pose(env, sensor),
                                 intrinsics=pinhole_intrinsics(width, height, hfov_deg))
             actions.append(reply["action"])
-            obs = env.step({"action": ACTION_NAMES[reply["action"]]})
+            obs = env.step(reply["action"])  # the integer code: habitat's action keys vary by version
             if reply["action"] == 0 or env.episode_over:
                 break
-    finally:
-        client.close_session(session)
+    except BaseException:
+        try:  # the episode's error is the one to report, not a failed clean-up
+            client.close_session(session)
+        except ServerError:
+            pass
+        raise
+    client.close_session(session)
     return episode, actions
 
 
+def metric(metrics, name):
+    value = float(metrics[name])
+    if not math.isfinite(value):
+        raise RuntimeError(f"Habitat's measure '{name}' is {value}")
+    return value
+
+
 def result_record(episode, actions, metrics, wall_s):
-    """The fields of `edgevln eval`'s results.jsonl, from Habitat's metrics."""
+    """The fields of `edgevln eval`'s results.jsonl from Habitat's metrics; a measure the task
+    config lacks is a required field's error, or an optional field left out."""
+    missing = [m for m in REQUIRED_METRICS.values() if m not in metrics]
+    if missing:
+        raise RuntimeError(f"the task config measures no {', '.join(missing)} (it has "
+                           f"{sorted(metrics)}): add them to its measurements")
     info = getattr(episode, "info", None) or {}
-    return {
-        "scene_id": episode.scene_id, "episode_id": int(episode.episode_id),
-        "success": float(metrics.get("success", 0.0)), "spl": float(metrics.get("spl", 0.0)),
-        "os": float(metrics.get("oracle_success", 0.0)),
-        "ne": float(metrics.get("distance_to_goal", -1.0)), "steps": len(actions),
-        "episode_instruction": episode.instruction.instruction_text,
+    record = {"scene_id": episode.scene_id, "episode_id": int(episode.episode_id)}
+    record.update({field: metric(metrics, name) for field, name in REQUIRED_METRICS.items()})
+    record.update({field: metric(metrics, name) for field, name in OPTIONAL_METRICS.items()
+                   if name in metrics})
+    record.update({
+        "steps": len(actions), "episode_instruction": episode.instruction.instruction_text,
         "trajectory_id": int(getattr(episode, "trajectory_id", 0) or 0),
-        "tl": float(metrics.get("path_length", 0.0)), "ndtw": float(metrics.get("ndtw", 0.0)),
         "geodesic_distance": float(info.get("geodesic_distance", 0.0)),
         "stop_called": bool(actions and actions[-1] == 0), "agent": "driver-habitat",
         "wall_s": wall_s, "actions": "".join(str(a) for a in actions),
-    }
+    })
+    return record
 
 
 def evaluate(env, client, out_path, shard="0/1", limit=0, max_steps=500, hfov_deg=79.0,
-             depth_to_metres=lambda d: d):
+             depth_to_metres=lambda d: d, sensor="rgb"):
     """Every episode of the shard not yet in `out_path`, one results line each."""
     mine = shard_of(list(env.episodes), shard, limit)
     done = completed_ids(out_path)
@@ -221,8 +247,13 @@ def evaluate(env, client, out_path, shard="0/1", limit=0, max_steps=500, hfov_de
     successes = 0
     for n in range(len(todo)):
         start = time.time()
-        episode, actions = run_episode(env, client, max_steps, hfov_deg, depth_to_metres)
+        episode, actions = run_episode(env, client, max_steps, hfov_deg, depth_to_metres, sensor)
         record = result_record(episode, actions, env.get_metrics(), time.time() - start)
+        if n == 0:
+            absent = [name for field, name in OPTIONAL_METRICS.items() if field not in record]
+            if absent:
+                print(f"warning: the task config measures no {', '.join(absent)}: those results "
+                      "fields are left out (edgevln merge then counts them as 0)", file=sys.stderr)
         append_line(out_path, record)
         successes += record["success"] > 0.5
         print(f"\r{len(mine) - len(todo) + n + 1}/{len(mine)}  SR {100.0 * successes / (n + 1):5.1f}% "
@@ -251,6 +282,7 @@ def parse_args(argv=None):
     p.add_argument("--shard", default="0/1", help="i/N: episodes at positions k with k mod N == i")
     p.add_argument("--limit", type=int, default=0, help="at most this many episodes of the shard")
     p.add_argument("--max-steps", type=int, default=500)
+    p.add_argument("--sensor", default="rgb", help="the RGB sensor's uuid (its pose is the camera's)")
     p.add_argument("--hfov", type=float, default=79.0, help="the sensors' HFOV, degrees (StreamVLN: 79)")
     p.add_argument("--min-depth", type=float, default=0.0, help="the depth sensor's MIN_DEPTH, m")
     p.add_argument("--max-depth", type=float, default=10.0, help="the depth sensor's MAX_DEPTH, m")
@@ -267,8 +299,11 @@ def main():
         to_metres = lambda d: args.min_depth + np.asarray(d, dtype=np.float32) * span  # noqa: E731
     else:
         to_metres = lambda d: d  # noqa: E731
-    evaluate(make_env(args.config), EdgeVlnClient(args.server, args.token, args.timeout), args.out,
-             args.shard, args.limit, args.max_steps, args.hfov, to_metres)
+    try:
+        evaluate(make_env(args.config), EdgeVlnClient(args.server, args.token, args.timeout),
+                 args.out, args.shard, args.limit, args.max_steps, args.hfov, to_metres, args.sensor)
+    except (ServerError, RuntimeError) as e:
+        sys.exit(f"error: {e}")
 
 
 if __name__ == "__main__":
