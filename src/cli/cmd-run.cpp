@@ -27,8 +27,9 @@ void add_run_command(CLI::App& app) {
     eval::FrameDirectory directory(*frames);
     const std::string text = instruction->empty() ? directory.instruction() : *instruction;
     if (text.empty()) throw Error(*frames + ": meta.json has no instruction: pass --instruction");
-    std::fprintf(stderr, "answer decoding: %s\n", decoding_summary(driver_options(*args)).c_str());
     auto backbone = load_backbone(*args);
+    std::fprintf(stderr, "answer decoding: %s\n",
+                 decoding_summary(backbone.driver->options()).c_str());
     backbone.driver->reset(text);
     std::string lines;
     double total_ms = 0;

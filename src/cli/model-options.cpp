@@ -45,11 +45,11 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->add_option("--min-chunk", a.min_chunk,
                   "fewest actions per chunk with --constrain (default: the model file's, else " +
                       std::to_string(defaults.min_chunk_actions) + ")")
-      ->check(CLI::Range(1, 64));
+      ->check(CLI::Range(1, kMaxChunkActions));
   cmd->add_option("--max-chunk", a.max_chunk,
                   "most actions per chunk with --constrain (default: the model file's, else " +
                       std::to_string(defaults.max_chunk_actions) + ")")
-      ->check(CLI::Range(1, 64));
+      ->check(CLI::Range(1, kMaxChunkActions));
   cmd->add_flag("--random-phrase", a.driver.random_image_phrase,
                 "pick the image phrase at random among StreamVLN's evaluation phrases");
   cmd->add_option("--phrase-seed", a.driver.phrase_seed, "seed of --random-phrase");

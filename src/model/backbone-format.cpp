@@ -182,9 +182,9 @@ TrainedDecoding read_trained_decoding(const GgufFile& file) {
   const auto chunk = [&file](const char* key) -> std::optional<int> {
     if (!file.has_key(key)) return std::nullopt;
     const int64_t value = file.get_integer(key);
-    if (value < 1 || value > 64)
+    if (value < 1 || value > kMaxChunkActions)
       throw Error(file.path() + ": key '" + key + "' is " + std::to_string(value) +
-                  ", expected 1..64 actions");
+                  ", expected 1.." + std::to_string(kMaxChunkActions) + " actions");
     return static_cast<int>(value);
   };
   d.min_chunk_actions = chunk(keys::kDriverMinChunk);

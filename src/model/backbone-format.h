@@ -61,7 +61,10 @@ struct TrainedDecoding {
   std::optional<bool> constrain_to_actions;
   std::optional<int> min_chunk_actions, max_chunk_actions;
 };
-TrainedDecoding read_trained_decoding(const GgufFile& file);  // validated: 1 <= min <= max <= 64
+// The longest chunk a key or flag may ask for (StreamVLN answers 4).
+inline constexpr int kMaxChunkActions = 64;
+// Validated: 1 <= min <= max <= kMaxChunkActions.
+TrainedDecoding read_trained_decoding(const GgufFile& file);
 
 // Reads and validates the metadata and every tensor's shape; throws edgevln::Error.
 LlmConfig read_llm_config(const GgufFile& file);

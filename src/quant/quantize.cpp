@@ -163,8 +163,8 @@ MetadataOverride parse_metadata_override(const std::string& text) {
   if (m.key == keys::kDriverConstrain && m.type != Type::Bool)
     throw Error(what + ": " + keys::kDriverConstrain + " is a bool");
   if ((m.key == keys::kDriverMinChunk || m.key == keys::kDriverMaxChunk) &&
-      (m.type != Type::Int || m.int_value < 1 || m.int_value > 64))
-    throw Error(what + ": " + m.key + " is an int in 1..64");
+      (m.type != Type::Int || m.int_value < 1 || m.int_value > kMaxChunkActions))
+    throw Error(what + ": " + m.key + " is an int in 1.." + std::to_string(kMaxChunkActions));
   return m;
 }
 
