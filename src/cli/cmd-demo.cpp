@@ -7,6 +7,7 @@
 
 #include "bench-run/replay.h"
 #include "cli/commands.h"
+#include "cli/model-options.h"
 #include "eval/driver-agent.h"
 #include "eval/episode-generator.h"
 #include "eval/evaluator.h"
@@ -67,14 +68,17 @@ void add_demo_command(CLI::App& app) {
       g.out_path = o.episodes_path;
       eval::write_episode_files(g);
     }
-    RuntimeOptions runtime;
-    runtime.threads = a->threads;
-    const std::string llm_path = (fs::path(a->model_dir) / "llm.gguf").string();
-    const std::string vision_path = (fs::path(a->model_dir) / "vision.gguf").string();
-    auto llm = LanguageModel::load(llm_path, LanguageModel::Options{}, runtime);
-    auto vision = VisionEncoder::load(vision_path, runtime);
-    auto driver = Driver::create(*vision, *llm, train::reference_driver_options());
-    std::printf("model: %s + %s\n", llm_path.c_str(), vision_path.c_str());
+    // The file's edgevln.driver.* keys decide the decoding, as in `run`; a file written before
+    // those keys existed gets the reference decoding it was trained with.
+    ModelArgs model;
+    model.model = (fs::path(a->model_dir) / "llm.gguf").string();
+    model.vision = (fs::path(a->model_dir) / "vision.gguf").string();
+    model.threads = a->threads;
+    model.driver = train::reference_driver_options();
+    const LoadedBackbone backbone = load_backbone(model);
+    Driver& driver = *backbone.driver;
+    std::printf("model: %s + %s\ndecoding: %s\n", model.model.c_str(), model.vision.c_str(),
+                decoding_summary(driver.options()).c_str());
     std::fflush(stdout);
 
     o.agent_name = "driver";
@@ -87,7 +91,7 @@ void add_demo_command(CLI::App& app) {
     telemetry::PhaseAggregator latency;
     const auto summary = eval::run_eval(
         o,
-        eval::driver_agent_factory(*driver, [&latency](const eval::Episode&, const StepResult& s) {
+        eval::driver_agent_factory(driver, [&latency](const eval::Episode&, const StepResult& s) {
           latency.add(bench::step_record(s));
         }));
     eval::print_summary_table(stdout, summary);

@@ -400,5 +400,34 @@ TEST(Cli, DemoRunsTheShippedModelInClosedLoop) {
   for (const auto& e : std::filesystem::directory_iterator(dir + "/val_unseen-first-1/maps"))
     map = map || e.path().extension() == ".png";
   EXPECT_TRUE(map);
+  EXPECT_NE(r.output.find("decoding: constrained to the answer grammar, 4..4 actions"),
+            std::string::npos)
+      << r.output;
+  // A model folder whose file keys ask for other chunk lengths is decoded with them.
+  const std::string keyed = dir + "/keyed-model";
+  std::filesystem::create_directories(keyed);
+  std::filesystem::copy_file(std::string(EDGEVLN_REFERENCE_MODEL) + "/vision.gguf",
+                             keyed + "/vision.gguf",
+                             std::filesystem::copy_options::overwrite_existing);
+  r = run(std::string("quantize ") + EDGEVLN_REFERENCE_MODEL + "/llm.gguf " + keyed +
+          "/llm.gguf --policy custom --override-kv edgevln.driver.min_chunk_actions=int:1" +
+          " --override-kv edgevln.driver.max_chunk_actions=int:2");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::string keyed_out = dir + "/keyed-out";
+  std::filesystem::create_directories(keyed_out);
+  std::filesystem::copy_file(dir + "/val_unseen.json.gz", keyed_out + "/val_unseen.json.gz",
+                             std::filesystem::copy_options::overwrite_existing);
+  r = run("demo --model-dir " + keyed + " --episodes 1 --threads 1 --out " + keyed_out);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("driver            1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("decoding: constrained to the answer grammar, 1..2 actions"),
+            std::string::npos)
+      << r.output;
+  const auto actions = [](const std::string& out) {
+    return nlohmann::json::parse(edgevln::read_file(out + "/val_unseen-first-1/results.jsonl"))
+        .at("actions")
+        .get<std::string>();
+  };
+  EXPECT_NE(actions(keyed_out), actions(dir));
   expect_clean_failure(run("demo --model-dir " + dir + "/nowhere --out " + dir), "nowhere");
 }
