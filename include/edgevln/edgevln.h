@@ -167,6 +167,10 @@ class LanguageModel {
   virtual int logit_row_count() const = 0;
   virtual const float* logit_row(int index) const = 0;
   virtual int vocab_size() const = 0;
+  // Later logit rows hold values for these tokens only, -infinity for the rest, and on the CPU
+  // llama.cpp's output head is skipped: the model multiplies by these rows of it alone, with
+  // ggml's own kernels. Empty (the default): the whole vocabulary, from llama.cpp's head.
+  virtual void restrict_logits(const std::vector<int32_t>& tokens) = 0;
 
   // The cache's contents (every position's keys and values, and position()) as opaque bytes,
   // and putting them back, so that several drivers can take turns on one model (edgevln
@@ -208,6 +212,9 @@ struct DriverOptions {
   bool constrain_to_actions = false;
   int min_chunk_actions = 1;
   int max_chunk_actions = 6;
+  // With constrain_to_actions: compute the 5 logits the grammar can choose (4 actions and
+  // <|im_end|>) instead of llama.cpp's full output head (LanguageModel::restrict_logits).
+  bool restricted_head = true;
   // The phrase before the current image: "you can see " unless chosen at random (seeded) among
   // StreamVLN's evaluation phrases.
   bool random_image_phrase = false;

@@ -50,6 +50,9 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
                   "most actions per chunk with --constrain (default: the model file's, else " +
                       std::to_string(defaults.max_chunk_actions) + ")")
       ->check(CLI::Range(1, kMaxChunkActions));
+  cmd->add_flag("--full-head", a.full_head,
+                "with --constrain: llama.cpp's full output head, not the grammar's 5 rows "
+                "(same choices, slower; for checks)");
   cmd->add_flag("--random-phrase", a.driver.random_image_phrase,
                 "pick the image phrase at random among StreamVLN's evaluation phrases");
   cmd->add_option("--phrase-seed", a.driver.phrase_seed, "seed of --random-phrase");
@@ -90,6 +93,7 @@ DriverOptions driver_options(const ModelArgs& a) {
     throw Error("--strategy: expected fast or faithful, got '" + a.strategy + "'");
   }
   options.prune.enabled = !a.no_prune;
+  options.restricted_head = !a.full_head;
   const TrainedDecoding trained =
       a.model.empty() ? TrainedDecoding{} : read_trained_decoding(GgufFile(a.model));
   if (a.no_constrain || a.constrain)
@@ -112,7 +116,8 @@ DriverOptions driver_options(const ModelArgs& a) {
 std::string decoding_summary(const DriverOptions& o) {
   if (!o.constrain_to_actions) return "plain greedy (not constrained to the answer grammar)";
   return "constrained to the answer grammar, " + std::to_string(o.min_chunk_actions) + ".." +
-         std::to_string(o.max_chunk_actions) + " actions per chunk";
+         std::to_string(o.max_chunk_actions) + " actions per chunk, " +
+         (o.restricted_head ? "logits of its 5 tokens only" : "llama.cpp's full output head");
 }
 
 LoadedBackbone load_models(const ModelArgs& a) {

@@ -15,7 +15,8 @@ struct ModelArgs {
   std::string model, vision;
   std::string strategy = "fast";
   int context = 4096, threads = 0, gpu_layers = 0;
-  bool vision_gpu = false, no_prune = false, no_repack = false, exact_attention = false;
+  bool vision_gpu = false, no_prune = false, no_repack = false, exact_attention = false,
+       full_head = false;
   // The answer decoding: given on the command line, else the model file's edgevln.driver.*
   // keys, else DriverOptions' defaults (0 = not given).
   bool constrain = false, no_constrain = false;

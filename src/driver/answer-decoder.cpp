@@ -71,6 +71,13 @@ bool AnswerDecoder::is_stop(int32_t token) const {
   return token == end_ || token == end_of_text_;
 }
 
+std::vector<int32_t> AnswerDecoder::choosable_tokens() const {
+  if (!constrained_) return {};
+  std::vector<int32_t> ids = action_ids_;
+  ids.push_back(end_);
+  return ids;
+}
+
 std::vector<int32_t> AnswerDecoder::chunk_tokens(const std::vector<Action>& chunk) const {
   std::vector<int32_t> ids;
   for (Action a : chunk) ids.push_back(action_ids_[static_cast<size_t>(a)]);

@@ -27,6 +27,9 @@ class AnswerDecoder {
   // constrained: the grammar leaves no choice).
   size_t forced_header_tokens() const { return constrained_ ? header_.size() : 0; }
   int32_t end_token() const { return end_; }
+  // Every token select() can choose from logits: the actions and <|im_end|> when constrained,
+  // empty (the whole vocabulary) when not.
+  std::vector<int32_t> choosable_tokens() const;
   // The token ids of a chunk, for drafting.
   std::vector<int32_t> chunk_tokens(const std::vector<Action>& chunk) const;
 

@@ -76,6 +76,8 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
       (options.min_chunk_actions < 1 || options.max_chunk_actions < options.min_chunk_actions))
     throw Error("driver: chunk lengths " + std::to_string(options.min_chunk_actions) + ".." +
                 std::to_string(options.max_chunk_actions) + ", expected 1 <= min <= max");
+  llm.restrict_logits(options.restricted_head ? decoder_.choosable_tokens()
+                                              : std::vector<int32_t>{});
   grid_ = prune::token_grid(vision.tokens_per_frame());
   schedule_ = {options.window_steps, options.memory_frames,
                options.constrain_to_actions ? options.max_chunk_actions : 0};

@@ -1,1 +1,1 @@
-target_sources(edgevln PRIVATE language-model.cpp)
+target_sources(edgevln PRIVATE language-model.cpp restricted-head.cpp)

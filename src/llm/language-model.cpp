@@ -6,10 +6,13 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
+#include <memory>
 #include <thread>
 
 #include "common/backend-log.h"
 #include "llama.h"
+#include "llm/restricted-head.h"
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
 
@@ -36,17 +39,25 @@ Segment Segment::from_embeddings(std::vector<float> rows, bool tap) {
 
 namespace {
 
-// State the eval callback reads: which tensor to copy and which rows of this ubatch.
+// State the eval callback reads: which tensor to copy and which rows of this ubatch, and
+// whether to take the final-norm rows and stop before llama.cpp's output head.
 struct Tap {
   std::string tensor_name;  // "l_out-N"
   std::vector<int> rows;    // rows of the current ubatch to copy
   std::vector<float>* sink = nullptr;
   int n_embd = 0;
   double ms = 0;
+  std::vector<float>* head_input = nullptr;  // set: copy "result_norm" here, skip the head
 };
 
 bool tap_callback(ggml_tensor* t, bool ask, void* user_data) {
   auto* tap = static_cast<Tap*>(user_data);
+  if (tap->head_input && std::strcmp(t->name, "result_norm") == 0) {
+    if (ask) return true;
+    tap->head_input->resize(static_cast<size_t>(ggml_nelements(t)));
+    ggml_backend_tensor_get(t, tap->head_input->data(), 0, ggml_nbytes(t));
+    return false;  // the rest of the graph is the output head: not computed
+  }
   if (tap->rows.empty() || tap->tensor_name != t->name) return false;
   if (ask) return true;
   const auto start = Clock::now();
@@ -82,6 +93,7 @@ class LlamaLanguageModel final : public LanguageModel {
   int logit_row_count() const override { return static_cast<int>(logit_rows_.size() / n_vocab_); }
   const float* logit_row(int index) const override;
   int vocab_size() const override { return static_cast<int>(n_vocab_); }
+  void restrict_logits(const std::vector<int32_t>& tokens) override;
   std::vector<uint8_t> save_context() const override;
   void restore_context(const std::vector<uint8_t>& state) override;
 
@@ -109,6 +121,9 @@ class LlamaLanguageModel final : public LanguageModel {
   size_t n_vocab_ = 0;
   std::vector<float> logit_rows_;  // kept rows of the last decode, n_vocab_ each
   Tap tap_;
+  bool head_on_cpu_ = true;
+  std::unique_ptr<RestrictedHead> restricted_head_;
+  std::vector<float> head_input_;  // final-norm rows of the last decode, for restricted_head_
 };
 
 LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& options,
@@ -155,12 +170,12 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
     cp.type_v = GGML_TYPE_F32;
     cp.flash_attn_type = LLAMA_FLASH_ATTN_TYPE_DISABLED;
   }
-  if (options.tap_layer != -1) {
-    tap_.tensor_name = "l_out-" + std::to_string(options.tap_layer - 1);
-    tap_.n_embd = n_embd_;
-    cp.cb_eval = tap_callback;
-    cp.cb_eval_user_data = &tap_;
-  }
+  if (options.tap_layer != -1) tap_.tensor_name = "l_out-" + std::to_string(options.tap_layer - 1);
+  tap_.n_embd = n_embd_;
+  cp.cb_eval = tap_callback;
+  cp.cb_eval_user_data = &tap_;
+  // llama.cpp offloads the output layer with the last of n_layer + 1 GPU layers.
+  head_on_cpu_ = runtime.gpu_layers <= n_layer_;
   ctx_ = llama_init_from_model(model_, cp);
   if (!ctx_) {
     llama_model_free(model_);
@@ -266,20 +281,58 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
     batch.seq_id[i][0] = 0;
     batch.logits[i] = i >= logits_from && i < logits_end;
   }
+  const int first_kept = std::max(logits_from, 0), end_kept = std::min(logits_end, count);
+  const bool restricted = restricted_head_ && first_kept < end_kept;
   tap_.rows = tap_rows;
   tap_.sink = &result->tapped;
+  tap_.head_input = restricted && head_on_cpu_ ? &head_input_ : nullptr;
+  head_input_.clear();
   const int status = llama_decode(ctx_, batch);
   tap_.rows.clear();
+  tap_.head_input = nullptr;
   llama_batch_free(batch);
   if (status != 0)
     throw Error("language model: llama_decode failed with status " + std::to_string(status));
   position_ += count;
   result->tokens += count;
   result->tapped_rows += static_cast<int>(tap_rows.size());
-  for (int i = std::max(logits_from, 0); i < std::min(logits_end, count); ++i) {
-    const float* row = llama_get_logits_ith(ctx_, i);
-    logit_rows_.insert(logit_rows_.end(), row, row + n_vocab_);
+  if (!restricted) {
+    for (int i = first_kept; i < end_kept; ++i) {
+      const float* row = llama_get_logits_ith(ctx_, i);
+      logit_rows_.insert(logit_rows_.end(), row, row + n_vocab_);
+    }
+    return;
   }
+  const int kept = end_kept - first_kept;
+  const size_t at = logit_rows_.size();
+  logit_rows_.resize(at + static_cast<size_t>(kept) * n_vocab_);
+  float* out = logit_rows_.data() + at;
+  if (head_on_cpu_) {
+    if (head_input_.size() != static_cast<size_t>(kept) * static_cast<size_t>(n_embd_))
+      throw Error("language model: the final norm held " + std::to_string(head_input_.size()) +
+                  " floats, expected " + std::to_string(kept) + " rows of " +
+                  std::to_string(n_embd_));
+    restricted_head_->logits(head_input_.data(), kept, out);
+    return;
+  }
+  // The head ran on the GPU in full: keep only the chosen tokens, as on the CPU.
+  for (int i = 0; i < kept; ++i) {
+    const float* row = llama_get_logits_ith(ctx_, first_kept + i);
+    float* dst = out + static_cast<size_t>(i) * n_vocab_;
+    std::fill(dst, dst + n_vocab_, -std::numeric_limits<float>::infinity());
+    for (int32_t t : restricted_head_->tokens()) dst[t] = row[t];
+  }
+}
+
+void LlamaLanguageModel::restrict_logits(const std::vector<int32_t>& tokens) {
+  // serve makes a driver per session on one model: the same set again changes nothing.
+  const bool unchanged = restricted_head_ ? restricted_head_->tokens() == tokens : tokens.empty();
+  if (unchanged) return;
+  logit_rows_.clear();  // rows of the previous setting
+  restricted_head_ = tokens.empty()
+                         ? nullptr
+                         : std::make_unique<RestrictedHead>(GgufFile(path_), tokens, n_embd_,
+                                                            static_cast<int>(n_vocab_));
 }
 
 PrefillResult LlamaLanguageModel::append(const std::vector<Segment>& segments, LogitRows rows) {

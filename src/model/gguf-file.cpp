@@ -176,10 +176,19 @@ const TensorInfo& GgufFile::require_tensor(const std::string& name,
 }
 
 void GgufFile::read_tensor_data(const TensorInfo& tensor, void* destination) const {
+  read_tensor_bytes(tensor, 0, tensor.bytes, destination);
+}
+
+void GgufFile::read_tensor_bytes(const TensorInfo& tensor, uint64_t start, uint64_t bytes,
+                                 void* destination) const {
+  if (start > tensor.bytes || bytes > tensor.bytes - start)
+    throw Error(path_ + ": bytes " + std::to_string(start) + ".." + std::to_string(start + bytes) +
+                " are outside tensor '" + tensor.name + "' (" + std::to_string(tensor.bytes) +
+                " bytes)");
   FILE* file = std::fopen(path_.c_str(), "rb");
   if (!file) throw Error(path_ + ": cannot open for reading tensor '" + tensor.name + "'");
-  const bool ok = fseeko(file, static_cast<off_t>(tensor.offset), SEEK_SET) == 0 &&
-                  std::fread(destination, 1, tensor.bytes, file) == tensor.bytes;
+  const bool ok = fseeko(file, static_cast<off_t>(tensor.offset + start), SEEK_SET) == 0 &&
+                  std::fread(destination, 1, bytes, file) == bytes;
   std::fclose(file);
   if (!ok) throw Error(path_ + ": short read of tensor '" + tensor.name + "'");
 }

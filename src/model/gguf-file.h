@@ -48,6 +48,9 @@ class GgufFile {
   const TensorInfo& require_tensor(const std::string& name, const std::vector<int64_t>& shape,
                                    const std::vector<ggml_type>& types = {}) const;
   void read_tensor_data(const TensorInfo& tensor, void* destination) const;
+  // `bytes` of the tensor's data from `start` on (row ranges of a large matrix).
+  void read_tensor_bytes(const TensorInfo& tensor, uint64_t start, uint64_t bytes,
+                         void* destination) const;
 
  private:
   int64_t require_key(const std::string& key, int expected_type, const char* type_name) const;

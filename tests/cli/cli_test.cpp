@@ -184,6 +184,8 @@ TEST(Cli, AnswerDecodingComesFromTheModelFileUnlessAFlagSetsIt) {
     }
   }
   EXPECT_EQ(from_keys, steps(plain, "--constrain --min-chunk 4 --max-chunk 4"));
+  // The grammar's 5 logits alone, or llama.cpp's whole head: the same steps, margins included.
+  EXPECT_EQ(from_keys, steps(keyed, "--full-head"));
   const auto unconstrained = steps(plain, "");
   EXPECT_NE(from_keys, unconstrained);
   EXPECT_EQ(steps(keyed, "--no-constrain"), unconstrained);

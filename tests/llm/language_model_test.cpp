@@ -2,9 +2,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "driver/streamvln-prompt.h"
 #include "model/inspect.h"
+#include "quant/quantize.h"
 #include "test-support.h"
 
 using namespace edgevln;
@@ -158,4 +160,61 @@ TEST(LanguageModel, BadRequestsAreErrors) {
   EXPECT_EQ(llm->position(), 0) << "a failed append must leave the cache as it was";
   EXPECT_THROW(llm->truncate(5), Error);
   EXPECT_THROW(LanguageModel::load(test::tiny_backbone().vision_path, {}), Error);
+}
+
+// The restricted head gives llama.cpp's full-head values on its rows, -infinity elsewhere,
+// for several kept rows (a verified draft, where ggml-cpu uses llamafile's tinyBLAS for F32, F16
+// and Q8_0) and for one (the plain kernels), and lifting the restriction restores the full
+// rows. Bitwise, unless llama.cpp repacks the head (Q4_0 here): docs/driver.md.
+TEST(LanguageModel, RestrictedLogitsAreTheFullHeadsValues) {
+  const auto prompt = first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
+  const std::vector<int32_t> draft = {151644, 77091, 198, 76286, 71858, 151645};
+  auto with_draft = prompt;
+  with_draft.push_back(Segment::from_tokens(draft));
+  const std::vector<int32_t> chosen = {76286, 71858, 151645, 6, 2};
+  const std::string tiny = test::tiny_backbone().llm_path;
+  const auto with_head = [&](const std::string& type) {
+    quant::QuantizeOptions q;
+    q.in_path = tiny;
+    q.out_path = test::scratch_dir("restricted-head") + "/head-" + type + ".gguf";
+    q.policy = quant::Policy::Custom;
+    q.overrides = {{"^output\\.weight$", type}};
+    quant::quantize_file(q);
+    return q.out_path;
+  };
+  struct Case {
+    std::string path;
+    bool repack;
+  };
+  const std::vector<Case> cases = {{tiny, true},  // F16 head
+                                   {std::string(EDGEVLN_REFERENCE_MODEL) + "/llm.gguf", true},
+                                   {with_head("f32"), true},
+                                   {with_head("q8_0"), true},
+                                   {with_head("q6_K"), true},
+                                   {with_head("q4_0"), false}};
+  for (const Case& c : cases) {
+    LanguageModel::Options options;
+    options.context = 1024;
+    RuntimeOptions runtime;
+    runtime.repack_weights = c.repack;
+    auto llm = LanguageModel::load(c.path, options, runtime);
+    const int vocab = llm->vocab_size();
+    for (const LogitRows rows : {LogitRows{4, 0}, LogitRows{1, 0}}) {
+      llm->truncate(0);
+      llm->restrict_logits({});
+      llm->append(with_draft, rows);
+      const std::vector<float> full(llm->logit_row(0), llm->logit_row(0) + rows.count * vocab);
+      llm->truncate(0);
+      llm->restrict_logits(chosen);
+      llm->append(with_draft, rows);
+      ASSERT_EQ(llm->logit_row_count(), rows.count);
+      for (int r = 0; r < rows.count; ++r) {
+        const float* row = llm->logit_row(r);
+        for (int32_t t : chosen)
+          EXPECT_EQ(row[t], full[static_cast<size_t>(r) * vocab + t]) << c.path << " row " << r;
+        EXPECT_EQ(row[7], -std::numeric_limits<float>::infinity());
+      }
+    }
+    EXPECT_THROW(llm->restrict_logits({vocab}), Error);
+  }
 }

@@ -66,6 +66,7 @@ class LoggingLanguageModel final : public LanguageModel {
   int logit_row_count() const override { return m_->logit_row_count(); }
   const float* logit_row(int index) const override { return m_->logit_row(index); }
   int vocab_size() const override { return m_->vocab_size(); }
+  void restrict_logits(const std::vector<int32_t>& tokens) override { m_->restrict_logits(tokens); }
   std::vector<uint8_t> save_context() const override { return m_->save_context(); }
   void restore_context(const std::vector<uint8_t>& state) override { m_->restore_context(state); }
 

@@ -1,0 +1,38 @@
+// The LLM's output head restricted to a few vocabulary rows. Constrained decoding reads five
+// logits per row out of 152k; a tiny backbone spends most of its time in the full head.
+// The rows are multiplied with ggml-cpu's own mul_mat on the file's bytes, so a logit is what
+// llama.cpp's CPU head computes for that row (bitwise where it also runs the plain kernels;
+// see docs/driver.md, "Restricted output head").
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+struct ggml_context;
+struct ggml_tensor;
+
+namespace edgevln {
+
+class GgufFile;
+
+class RestrictedHead {
+ public:
+  // The rows `tokens` of the file's output matrix (output.weight, else the tied token_embd).
+  RestrictedHead(const GgufFile& file, std::vector<int32_t> tokens, int n_embd, int n_vocab);
+  ~RestrictedHead();
+  RestrictedHead(const RestrictedHead&) = delete;
+  RestrictedHead& operator=(const RestrictedHead&) = delete;
+
+  // Logits of `rows` final-norm hidden states (n_embd floats each) into `rows` full-vocabulary
+  // rows: the chosen tokens' values, -infinity everywhere else.
+  void logits(const float* hidden, int rows, float* out) const;
+  const std::vector<int32_t>& tokens() const { return tokens_; }
+
+ private:
+  std::vector<int32_t> tokens_;
+  int n_embd_ = 0, n_vocab_ = 0;
+  ggml_context* weights_ctx_ = nullptr;
+  ggml_tensor* weights_ = nullptr;  // n_embd x tokens.size(), the file's type
+};
+
+}  // namespace edgevln
