@@ -11,6 +11,8 @@
 #include "eval/driver-agent.h"
 #include "eval/episode-generator.h"
 #include "eval/evaluator.h"
+#include "model/backbone-format.h"
+#include "model/gguf-file.h"
 #include "telemetry/phase-stats.h"
 #include "train/reference-model.h"
 
@@ -68,13 +70,15 @@ void add_demo_command(CLI::App& app) {
       g.out_path = o.episodes_path;
       eval::write_episode_files(g);
     }
-    // The file's edgevln.driver.* keys decide the decoding, as in `run`; a file written before
-    // those keys existed gets the reference decoding it was trained with.
+    // The file's edgevln.driver.* keys decide the decoding, as in `run`; a file with none of
+    // them, written before they existed, gets the reference decoding it was trained with.
     ModelArgs model;
     model.model = (fs::path(a->model_dir) / "llm.gguf").string();
     model.vision = (fs::path(a->model_dir) / "vision.gguf").string();
     model.threads = a->threads;
-    model.driver = train::reference_driver_options();
+    const TrainedDecoding trained = read_trained_decoding(GgufFile(model.model));
+    if (!trained.constrain_to_actions && !trained.min_chunk_actions && !trained.max_chunk_actions)
+      model.driver = train::reference_driver_options();
     const LoadedBackbone backbone = load_backbone(model);
     Driver& driver = *backbone.driver;
     std::printf("model: %s + %s\ndecoding: %s\n", model.model.c_str(), model.vision.c_str(),

@@ -122,6 +122,9 @@ class LlamaLanguageModel final : public LanguageModel {
   std::vector<float> logit_rows_;  // kept rows of the last decode, n_vocab_ each
   Tap tap_;
   bool head_on_cpu_ = true;
+  std::vector<int32_t> logit_tokens_;  // restrict_logits' set; empty = the whole vocabulary
+  // Computes logit_tokens_' values on the CPU; null while the full head must run (on a GPU, or
+  // a head with a bias), whose rows are then masked to logit_tokens_.
   std::unique_ptr<RestrictedHead> restricted_head_;
   std::vector<float> head_input_;  // final-norm rows of the last decode, for restricted_head_
 };
@@ -170,12 +173,15 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
     cp.type_v = GGML_TYPE_F32;
     cp.flash_attn_type = LLAMA_FLASH_ATTN_TYPE_DISABLED;
   }
-  if (options.tap_layer != -1) tap_.tensor_name = "l_out-" + std::to_string(options.tap_layer - 1);
+  // llama.cpp offloads the output layer first: with any GPU layers at all (-1 = all).
+  head_on_cpu_ = runtime.gpu_layers == 0 || !llama_supports_gpu_offload();
   tap_.n_embd = n_embd_;
-  cp.cb_eval = tap_callback;
-  cp.cb_eval_user_data = &tap_;
-  // llama.cpp offloads the output layer with the last of n_layer + 1 GPU layers.
-  head_on_cpu_ = runtime.gpu_layers <= n_layer_;
+  if (options.tap_layer != -1) tap_.tensor_name = "l_out-" + std::to_string(options.tap_layer - 1);
+  // The callback makes the scheduler wait after each split: only where it has work to do.
+  if (options.tap_layer != -1 || head_on_cpu_) {
+    cp.cb_eval = tap_callback;
+    cp.cb_eval_user_data = &tap_;
+  }
   ctx_ = llama_init_from_model(model_, cp);
   if (!ctx_) {
     llama_model_free(model_);
@@ -282,11 +288,12 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
     batch.logits[i] = i >= logits_from && i < logits_end;
   }
   const int first_kept = std::max(logits_from, 0), end_kept = std::min(logits_end, count);
-  const bool restricted = restricted_head_ && first_kept < end_kept;
+  const int kept = std::max(end_kept - first_kept, 0);
   tap_.rows = tap_rows;
   tap_.sink = &result->tapped;
-  tap_.head_input = restricted && head_on_cpu_ ? &head_input_ : nullptr;
+  tap_.head_input = restricted_head_ && kept > 0 ? &head_input_ : nullptr;
   head_input_.clear();
+  head_input_.reserve(static_cast<size_t>(kept) * static_cast<size_t>(n_embd_));
   const int status = llama_decode(ctx_, batch);
   tap_.rows.clear();
   tap_.head_input = nullptr;
@@ -296,43 +303,44 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
   position_ += count;
   result->tokens += count;
   result->tapped_rows += static_cast<int>(tap_rows.size());
-  if (!restricted) {
-    for (int i = first_kept; i < end_kept; ++i) {
-      const float* row = llama_get_logits_ith(ctx_, i);
-      logit_rows_.insert(logit_rows_.end(), row, row + n_vocab_);
-    }
-    return;
-  }
-  const int kept = end_kept - first_kept;
-  const size_t at = logit_rows_.size();
-  logit_rows_.resize(at + static_cast<size_t>(kept) * n_vocab_);
-  float* out = logit_rows_.data() + at;
-  if (head_on_cpu_) {
+  if (kept == 0) return;
+  std::vector<float> rows(static_cast<size_t>(kept) * n_vocab_);
+  if (restricted_head_) {
     if (head_input_.size() != static_cast<size_t>(kept) * static_cast<size_t>(n_embd_))
       throw Error("language model: the final norm held " + std::to_string(head_input_.size()) +
                   " floats, expected " + std::to_string(kept) + " rows of " +
                   std::to_string(n_embd_));
-    restricted_head_->logits(head_input_.data(), kept, out);
-    return;
+    restricted_head_->logits(head_input_.data(), kept, rows.data());
+  } else {
+    for (int i = 0; i < kept; ++i) {
+      const float* row = llama_get_logits_ith(ctx_, first_kept + i);
+      float* dst = rows.data() + static_cast<size_t>(i) * n_vocab_;
+      if (logit_tokens_.empty()) {
+        std::copy(row, row + n_vocab_, dst);
+      } else {  // the full head ran: keep the chosen tokens, as the restricted head does
+        std::fill(dst, dst + n_vocab_, -std::numeric_limits<float>::infinity());
+        for (int32_t t : logit_tokens_) dst[t] = row[t];
+      }
+    }
   }
-  // The head ran on the GPU in full: keep only the chosen tokens, as on the CPU.
-  for (int i = 0; i < kept; ++i) {
-    const float* row = llama_get_logits_ith(ctx_, first_kept + i);
-    float* dst = out + static_cast<size_t>(i) * n_vocab_;
-    std::fill(dst, dst + n_vocab_, -std::numeric_limits<float>::infinity());
-    for (int32_t t : restricted_head_->tokens()) dst[t] = row[t];
-  }
+  logit_rows_.insert(logit_rows_.end(), rows.begin(), rows.end());
 }
 
 void LlamaLanguageModel::restrict_logits(const std::vector<int32_t>& tokens) {
-  // serve makes a driver per session on one model: the same set again changes nothing.
-  const bool unchanged = restricted_head_ ? restricted_head_->tokens() == tokens : tokens.empty();
-  if (unchanged) return;
+  if (tokens == logit_tokens_) return;  // serve makes a driver per session on one model
+  for (int32_t t : tokens)
+    if (t < 0 || static_cast<size_t>(t) >= n_vocab_)
+      throw Error("language model: logits restricted to token " + std::to_string(t) +
+                  ", outside the vocabulary of " + std::to_string(n_vocab_));
+  std::unique_ptr<RestrictedHead> head;
+  if (!tokens.empty() && head_on_cpu_) {
+    const GgufFile file(path_);
+    if (RestrictedHead::can_compute(file))
+      head = std::make_unique<RestrictedHead>(file, tokens, n_embd_, static_cast<int>(n_vocab_));
+  }
   logit_rows_.clear();  // rows of the previous setting
-  restricted_head_ = tokens.empty()
-                         ? nullptr
-                         : std::make_unique<RestrictedHead>(GgufFile(path_), tokens, n_embd_,
-                                                            static_cast<int>(n_vocab_));
+  logit_tokens_ = tokens;
+  restricted_head_ = std::move(head);
 }
 
 PrefillResult LlamaLanguageModel::append(const std::vector<Segment>& segments, LogitRows rows) {

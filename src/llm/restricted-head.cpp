@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #include "ggml-cpu.h"
 #include "ggml.h"
@@ -12,11 +13,26 @@
 
 namespace edgevln {
 
+namespace {
+const TensorInfo* head_matrix(const GgufFile& file) {
+  const TensorInfo* head = file.find_tensor("output.weight");
+  return head ? head : file.find_tensor("token_embd.weight");
+}
+}  // namespace
+
+bool RestrictedHead::can_compute(const GgufFile& file) {
+  const TensorInfo* head = head_matrix(file);
+  if (!head) return false;
+  for (const char* extra : {"output.bias", "output.scale", "output.input_scale"})
+    if (file.find_tensor(extra)) return false;
+  const auto* traits = ggml_get_type_traits_cpu(head->type);
+  return traits && traits->vec_dot;
+}
+
 RestrictedHead::RestrictedHead(const GgufFile& file, std::vector<int32_t> tokens, int n_embd,
                                int n_vocab)
     : tokens_(std::move(tokens)), n_embd_(n_embd), n_vocab_(n_vocab) {
-  const TensorInfo* head = file.find_tensor("output.weight");
-  if (!head) head = file.find_tensor("token_embd.weight");
+  const TensorInfo* head = head_matrix(file);
   if (!head) throw Error(file.path() + ": no output.weight or token_embd.weight tensor");
   if (head->shape.size() != 2 || head->shape[0] != n_embd || head->shape[1] != n_vocab)
     throw Error(file.path() + ": tensor '" + head->name + "' has shape " +
@@ -53,18 +69,19 @@ RestrictedHead::~RestrictedHead() {
 void RestrictedHead::logits(const float* hidden, int rows, float* out) const {
   const size_t k = static_cast<size_t>(weights_->ne[1]);
   ggml_init_params params{};
-  params.mem_size = 8 * ggml_tensor_overhead() + ggml_graph_overhead() +
-                    sizeof(float) * static_cast<size_t>(rows) * (n_embd_ + k) +
-                    // mul_mat's scratch: the hidden rows quantized to the weights' dot type
-                    ggml_row_size(GGML_TYPE_F32, n_embd_) * static_cast<size_t>(rows) + 1024;
+  params.mem_size = 3 * ggml_tensor_overhead() + ggml_graph_overhead_custom(4, false) +
+                    sizeof(float) * static_cast<size_t>(rows) * (n_embd_ + k) + 256;
   ggml_context* ctx = ggml_init(params);
   if (!ctx) throw Error("restricted output head: out of memory");
   ggml_tensor* h = ggml_new_tensor_2d(ctx, GGML_TYPE_F32, n_embd_, rows);
   std::memcpy(h->data, hidden, sizeof(float) * static_cast<size_t>(rows) * n_embd_);
   ggml_tensor* product = ggml_mul_mat(ctx, weights_, h);  // k x rows
-  ggml_cgraph* graph = ggml_new_graph(ctx);
+  ggml_cgraph* graph = ggml_new_graph_custom(ctx, 4, false);
   ggml_build_forward_expand(graph, product);
-  const ggml_status status = ggml_graph_compute_with_ctx(ctx, graph, 1);
+  ggml_cplan plan = ggml_graph_plan(graph, 1, nullptr);
+  std::vector<uint8_t> work(plan.work_size);  // the hidden rows in the weights' dot type
+  plan.work_data = work.data();
+  const ggml_status status = ggml_graph_compute(graph, &plan);
   if (status != GGML_STATUS_SUCCESS) {
     ggml_free(ctx);
     throw Error("restricted output head: ggml could not compute the logits");

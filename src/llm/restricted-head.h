@@ -17,6 +17,9 @@ class GgufFile;
 
 class RestrictedHead {
  public:
+  // Whether the file's head is one matrix product (no bias or scale tensors) in a type
+  // ggml-cpu multiplies; otherwise the full head must run.
+  static bool can_compute(const GgufFile& file);
   // The rows `tokens` of the file's output matrix (output.weight, else the tied token_embd).
   RestrictedHead(const GgufFile& file, std::vector<int32_t> tokens, int n_embd, int n_vocab);
   ~RestrictedHead();
@@ -26,7 +29,6 @@ class RestrictedHead {
   // Logits of `rows` final-norm hidden states (n_embd floats each) into `rows` full-vocabulary
   // rows: the chosen tokens' values, -infinity everywhere else.
   void logits(const float* hidden, int rows, float* out) const;
-  const std::vector<int32_t>& tokens() const { return tokens_; }
 
  private:
   std::vector<int32_t> tokens_;
