@@ -122,6 +122,7 @@ class LlamaLanguageModel final : public LanguageModel {
   std::vector<float> logit_rows_;  // kept rows of the last decode, n_vocab_ each
   Tap tap_;
   bool head_on_cpu_ = true;
+  bool repack_weights_ = true;
   std::vector<int32_t> logit_tokens_;  // restrict_logits' set; empty = the whole vocabulary
   // Computes logit_tokens_' values on the CPU; null while the full head must run (on a GPU, or
   // a head with a bias), whose rows are then masked to logit_tokens_.
@@ -175,6 +176,7 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   }
   // llama.cpp offloads the output layer first: with any GPU layers at all (-1 = all).
   head_on_cpu_ = runtime.gpu_layers == 0 || !llama_supports_gpu_offload();
+  repack_weights_ = runtime.repack_weights;
   tap_.n_embd = n_embd_;
   if (options.tap_layer != -1) tap_.tensor_name = "l_out-" + std::to_string(options.tap_layer - 1);
   // The callback makes the scheduler wait after each split: only where it has work to do.
@@ -336,7 +338,8 @@ void LlamaLanguageModel::restrict_logits(const std::vector<int32_t>& tokens) {
   if (!tokens.empty() && head_on_cpu_) {
     const GgufFile file(path_);
     if (RestrictedHead::can_compute(file))
-      head = std::make_unique<RestrictedHead>(file, tokens, n_embd_, static_cast<int>(n_vocab_));
+      head = std::make_unique<RestrictedHead>(file, tokens, n_embd_, static_cast<int>(n_vocab_),
+                                              repack_weights_);
   }
   logit_rows_.clear();  // rows of the previous setting
   logit_tokens_ = tokens;

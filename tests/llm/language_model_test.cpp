@@ -165,7 +165,7 @@ TEST(LanguageModel, BadRequestsAreErrors) {
 // The restricted head gives llama.cpp's full-head values on its rows, -infinity elsewhere,
 // for several kept rows (a verified draft, where ggml-cpu uses llamafile's tinyBLAS for F32, F16
 // and Q8_0) and for one (the plain kernels), and lifting the restriction restores the full
-// rows. Bitwise, unless llama.cpp repacks the head (Q4_0 here): docs/driver.md.
+// rows, whether or not llama.cpp repacks the head.
 TEST(LanguageModel, RestrictedLogitsAreTheFullHeadsValues) {
   const auto prompt = first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
   const std::vector<int32_t> draft = {151644, 77091, 198, 76286, 71858, 151645};
@@ -191,7 +191,9 @@ TEST(LanguageModel, RestrictedLogitsAreTheFullHeadsValues) {
                                    {with_head("f32"), true},
                                    {with_head("q8_0"), true},
                                    {with_head("q6_K"), true},
-                                   {with_head("q4_0"), false}};
+                                   {with_head("q4_0"), true},  // repacked on AVX2 and NEON
+                                   {with_head("q4_0"), false},
+                                   {with_head("iq4_nl"), true}};
   for (const Case& c : cases) {
     LanguageModel::Options options;
     options.context = 1024;
