@@ -84,22 +84,22 @@ RestrictedHead::RestrictedHead(const GgufFile& file, std::vector<int32_t> tokens
     file.read_tensor_bytes(*head, row_bytes * static_cast<uint64_t>(tokens_[i]), row_bytes,
                            rows.data() + row_bytes * i);
 
-  ggml_init_params params{};
-  params.mem_size = ggml_tensor_overhead();
-  params.no_alloc = true;
-  weights_ctx_ = ggml_init(params);
-  cpu_ = ggml_backend_cpu_init();
-  if (!weights_ctx_ || !cpu_) {
+  try {
+    ggml_init_params params{};
+    params.mem_size = ggml_tensor_overhead();
+    params.no_alloc = true;
+    weights_ctx_ = ggml_init(params);
+    cpu_ = ggml_backend_cpu_init();
+    if (!weights_ctx_ || !cpu_)
+      throw Error("restricted output head: cannot set up ggml's CPU backend");
+    ggml_backend_cpu_set_n_threads(cpu_, 1);
+    weights_ = ggml_new_tensor_2d(weights_ctx_, head->type, n_embd, static_cast<int64_t>(padded));
+    weights_buffer_ =
+        ggml_backend_alloc_ctx_tensors_from_buft(weights_ctx_, head_buffer_type(weights_, repack));
+    if (!weights_buffer_) throw Error("restricted output head: out of memory");
+  } catch (...) {
     release();
-    throw Error("restricted output head: cannot set up ggml's CPU backend");
-  }
-  ggml_backend_cpu_set_n_threads(cpu_, 1);
-  weights_ = ggml_new_tensor_2d(weights_ctx_, head->type, n_embd, static_cast<int64_t>(padded));
-  weights_buffer_ =
-      ggml_backend_alloc_ctx_tensors_from_buft(weights_ctx_, head_buffer_type(weights_, repack));
-  if (!weights_buffer_) {
-    release();
-    throw Error("restricted output head: out of memory");
+    throw;
   }
   ggml_backend_tensor_set(weights_, rows.data(), 0, rows.size());  // repacks where chosen
 }
