@@ -306,26 +306,34 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
   result->tokens += count;
   result->tapped_rows += static_cast<int>(tap_rows.size());
   if (kept == 0) return;
-  std::vector<float> rows(static_cast<size_t>(kept) * n_vocab_);
+  if (restricted_head_ &&
+      head_input_.size() != static_cast<size_t>(kept) * static_cast<size_t>(n_embd_))
+    throw Error("language model: the final norm held " + std::to_string(head_input_.size()) +
+                " floats, expected " + std::to_string(kept) + " rows of " +
+                std::to_string(n_embd_));
+  // Written in place; a failure leaves the kept rows as they were.
+  const size_t at = logit_rows_.size();
+  logit_rows_.resize(at + static_cast<size_t>(kept) * n_vocab_);
+  float* rows = logit_rows_.data() + at;
   if (restricted_head_) {
-    if (head_input_.size() != static_cast<size_t>(kept) * static_cast<size_t>(n_embd_))
-      throw Error("language model: the final norm held " + std::to_string(head_input_.size()) +
-                  " floats, expected " + std::to_string(kept) + " rows of " +
-                  std::to_string(n_embd_));
-    restricted_head_->logits(head_input_.data(), kept, rows.data());
-  } else {
-    for (int i = 0; i < kept; ++i) {
-      const float* row = llama_get_logits_ith(ctx_, first_kept + i);
-      float* dst = rows.data() + static_cast<size_t>(i) * n_vocab_;
-      if (logit_tokens_.empty()) {
-        std::copy(row, row + n_vocab_, dst);
-      } else {  // the full head ran: keep the chosen tokens, as the restricted head does
-        std::fill(dst, dst + n_vocab_, -std::numeric_limits<float>::infinity());
-        for (int32_t t : logit_tokens_) dst[t] = row[t];
-      }
+    try {
+      restricted_head_->logits(head_input_.data(), kept, rows);
+    } catch (...) {
+      logit_rows_.resize(at);
+      throw;
+    }
+    return;
+  }
+  for (int i = 0; i < kept; ++i) {
+    const float* row = llama_get_logits_ith(ctx_, first_kept + i);
+    float* dst = rows + static_cast<size_t>(i) * n_vocab_;
+    if (logit_tokens_.empty()) {
+      std::copy(row, row + n_vocab_, dst);
+    } else {  // the full head ran: keep the chosen tokens, as the restricted head does
+      std::fill(dst, dst + n_vocab_, -std::numeric_limits<float>::infinity());
+      for (int32_t t : logit_tokens_) dst[t] = row[t];
     }
   }
-  logit_rows_.insert(logit_rows_.end(), rows.begin(), rows.end());
 }
 
 void LlamaLanguageModel::restrict_logits(const std::vector<int32_t>& tokens) {

@@ -70,10 +70,6 @@ RestrictedHead::RestrictedHead(const GgufFile& file, std::vector<int32_t> tokens
     throw Error(file.path() + ": tensor '" + head->name + "' has shape " +
                 shape_string(head->shape) + ", expected [" + std::to_string(n_embd) + ", " +
                 std::to_string(n_vocab) + "]");
-  for (int32_t t : tokens_)
-    if (t < 0 || t >= n_vocab)
-      throw Error("restricted output head: token " + std::to_string(t) +
-                  " is outside the vocabulary of " + std::to_string(n_vocab));
   // Zero rows pad the matrix to a multiple of 16 rows, as the full head's 152,064 are: ggml-cpu
   // hands several hidden rows to llamafile's tinyBLAS, and picks a repacked layout, only for
   // such row counts, and their sums are not the plain kernels' to the last bit.

@@ -19,8 +19,8 @@ class RestrictedHead {
   // Whether the file's head is one matrix product (no bias or scale tensors) in a type
   // ggml-cpu multiplies; otherwise the full head must run.
   static bool can_compute(const GgufFile& file);
-  // The rows `tokens` of the file's output matrix (output.weight, else the tied token_embd);
-  // `repack` as RuntimeOptions::repack_weights.
+  // The rows `tokens` (in range: the caller checks) of the file's output matrix (output.weight,
+  // else the tied token_embd); `repack` as RuntimeOptions::repack_weights.
   RestrictedHead(const GgufFile& file, std::vector<int32_t> tokens, int n_embd, int n_vocab,
                  bool repack);
   ~RestrictedHead();
