@@ -82,7 +82,7 @@ int main(int argc, char** argv) {
     std::vector<edgevln::Observation> observations;
     for (size_t i = 0; i < frames.size(); ++i) observations.push_back(frames.load(i));
     edgevln::LanguageModel::Options llm_options;
-    llm_options.tap_layer = argc > 4 ? std::atoi(argv[4]) : -1;
+    if (argc > 4 && std::atoi(argv[4]) != -1) llm_options.tap_layers = {std::atoi(argv[4])};
     const int repeats = std::max(1, argc > 5 ? std::atoi(argv[5]) : 1);
     llm_options.exact_attention = argc > 6 && std::string(argv[6]) == "exact";
     auto llm = edgevln::LanguageModel::load(argv[1], llm_options);
@@ -91,7 +91,6 @@ int main(int argc, char** argv) {
     // Random weights answer what a trained StreamVLN answers: chunks of exactly 4 actions.
     options.constrain_to_actions = true;
     options.min_chunk_actions = options.max_chunk_actions = 4;
-    options.tap_layer = llm_options.tap_layer;
     options.strategy = edgevln::DriverOptions::Strategy::Faithful;
     auto faithful_driver = edgevln::Driver::create(*vision, *llm, options);
     options.strategy = edgevln::DriverOptions::Strategy::Fast;

@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
     edgevln::RuntimeOptions runtime;
     runtime.threads = argc > 4 ? std::atoi(argv[4]) : 0;
     edgevln::LanguageModel::Options plain, tapped;
-    tapped.tap_layer = std::atoi(argv[2]);
+    tapped.tap_layers = {std::atoi(argv[2])};
     auto a = edgevln::LanguageModel::load(argv[1], plain, runtime);
     auto b = edgevln::LanguageModel::load(argv[1], tapped, runtime);
     const int dim = a->embedding_dim(), tokens = 196;

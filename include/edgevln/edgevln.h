@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -88,13 +89,17 @@ class VisionEncoder {
   virtual int image_size() const = 0;
   virtual int tokens_per_frame() const = 0;
   virtual int embedding_dim() const = 0;
-  // An RGB image of any size -> tokens_per_frame() x embedding_dim() floats, row-major.
-  virtual std::vector<float> encode(const Image& image, VisionTiming* timing = nullptr) = 0;
+  virtual int tower_width() const = 0;  // the tower's hidden size (SigLIP-so400m: 1152)
+  // An RGB image of any size -> tokens_per_frame() x embedding_dim() floats, row-major. With
+  // `tower_mean`, also the mean over patches of the tower's feature-layer output (before the
+  // projector): tower_width() floats, from the same graph.
+  virtual std::vector<float> encode(const Image& image, VisionTiming* timing = nullptr,
+                                    std::vector<float>* tower_mean = nullptr) = 0;
 };
 
 // One piece of an LLM prompt: text (special tokens such as <|im_start|> are parsed) or a
 // block of embedding rows (an image's tokens). Rows of a segment marked `tap` are returned
-// from the tap layer by LanguageModel::append.
+// from every tap layer by LanguageModel::append.
 struct Segment {
   std::string text;
   std::vector<int32_t> tokens;    // already-tokenized text (used instead of `text` when set)
@@ -110,8 +115,10 @@ struct Segment {
 struct PrefillResult {
   int tokens = 0;  // positions added
   double ms = 0;
-  double tap_ms = 0;          // of `ms`, spent copying tapped rows out of the graph
-  std::vector<float> tapped;  // tapped rows x embedding_dim (HF hidden_states[tap_layer])
+  double tap_ms = 0;  // of `ms`, spent copying tapped rows out of the graph
+  // One entry per LanguageModel::tap_layers(), in that order: tapped rows x embedding_dim
+  // (HF hidden_states[layer]).
+  std::vector<std::vector<float>> tapped;
   int tapped_rows = 0;
 };
 
@@ -136,7 +143,8 @@ class LanguageModel {
   struct Options {
     int context = 4096;  // KV cache size in tokens
     int batch = 512;     // tokens per forward pass
-    int tap_layer = -1;  // HF hidden_states index to tap (1..n_layer-1); -1 = none
+    // HF hidden_states indices to tap (each 1..n_layer-1, distinct); empty = none.
+    std::vector<int> tap_layers;
     // F32 KV cache and no flash attention (whose CPU kernel rounds to F16): for parity checks.
     bool exact_attention = false;
   };
@@ -147,7 +155,10 @@ class LanguageModel {
   virtual int embedding_dim() const = 0;
   virtual int layer_count() const = 0;
   virtual int context_size() const = 0;
+  virtual const std::vector<int>& tap_layers() const = 0;
   virtual std::vector<int32_t> tokenize(const std::string& text) const = 0;
+  // The token embedding rows (token_embd, dequantized) of `tokens`: size x embedding_dim.
+  virtual std::vector<float> embed_tokens(const std::vector<int32_t>& tokens) const = 0;
   virtual std::string detokenize(const std::vector<int32_t>& tokens) const = 0;
 
   virtual int position() const = 0;
@@ -195,6 +206,50 @@ struct PruneStats {
   int frames_in = 0, frames_dropped = 0;
 };
 
+// A stop verifier (docs/stop-heads.md): it reads what the backbone already computed for a
+// model call, no extra forward pass, and returns a rank r_t in [0, 1] that the goal is near
+// and in sight; its trigger turns a peak of the rank that has turned over into a STOP. The
+// kinds are the EdgeVLN paper's seven candidates: MLPs over the pooled vision features (MSE or
+// asymmetric MSE), over vision and instruction (concatenated or FiLM), over an LLM hidden
+// state, and LATTE, a causal transformer over the episode's decisions. FP32 on the CPU.
+struct StopTrigger {
+  float threshold = 0.5f;  // STOP once the running maximum m_t of the rank exceeds this
+  float margin = 0.15f;    // ... and the rank r_t <= m_t - margin
+  int min_steps = 0;       // ... and at least this many decisions were ranked
+};
+
+// What one model call hands a stop head; a head reads only what its kind needs.
+struct StopHeadInputs {
+  const float* hidden = nullptr;       // mean of the current frame's rows at tap_layer()
+  const float* vision = nullptr;       // the current frame's VisionEncoder tower mean
+  const float* instruction = nullptr;  // mean token embedding of the instruction
+};
+
+class StopHead {
+ public:
+  // One episode's state (LATTE's buffer of decisions); ranks decisions in order.
+  class Episode {
+   public:
+    virtual ~Episode() = default;
+    virtual float rank(const StopHeadInputs& inputs) = 0;
+  };
+
+  // Reads and validates an edgevln.stop_head GGUF (docs/file-formats.md).
+  static std::unique_ptr<StopHead> load(const std::string& path);
+  virtual ~StopHead() = default;
+
+  virtual const std::string& path() const = 0;
+  virtual std::string kind() const = 0;  // "mlp-vision", "mlp-concat", "mlp-film", "mlp-hidden", "latte"
+  virtual int tap_layer() const = 0;     // HF hidden_states index read; -1 = none
+  virtual int hidden_width() const = 0;  // 0 where not read
+  virtual int vision_width() const = 0;
+  virtual int instruction_width() const = 0;
+  virtual const StopTrigger& trigger() const = 0;
+  // Throws naming the head file and field where a width or the tap layer does not fit.
+  virtual void check_backbone(const VisionEncoder& vision, const LanguageModel& llm) const = 0;
+  virtual std::unique_ptr<Episode> begin_episode() const = 0;
+};
+
 struct DriverOptions {
   enum class Strategy {
     Faithful,  // StreamVLN's own loop: re-encode memory images, full prefill, token-by-token decode
@@ -205,7 +260,11 @@ struct DriverOptions {
       32;  // num_frames: the KV cache is dropped when the step index reaches a multiple
   int memory_frames = 8;    // num_history
   int max_new_tokens = 24;  // generation limit per model call
-  int tap_layer = -1;  // HF hidden_states index whose current-frame rows are mean-pooled; -1 none
+  // Also report the current frame's tower mean (StepResult::vision_feature) at model calls; a
+  // stop head that reads vision features gets them whatever this says.
+  bool vision_features = false;
+  // Replaces the stop head file's trigger (edgevln.stop_head.trigger.*) when set.
+  std::optional<StopTrigger> stop_trigger;
   // Restrict greedy decoding to StreamVLN's answer grammar: "<|im_start|>assistant\n",
   // min..max action tokens, "<|im_end|>". Off = plain greedy over the whole vocabulary.
   // A trained StreamVLN always answers 4 actions; min = max = 4 makes random weights do so.
@@ -223,7 +282,8 @@ struct DriverOptions {
 };
 
 struct StepTimings {
-  double vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0, total_ms = 0;
+  double vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0,
+         stop_head_ms = 0, total_ms = 0;
 };
 
 struct StepResult {
@@ -243,7 +303,17 @@ struct StepResult {
   float decision_margin = std::numeric_limits<float>::infinity();
   PruneStats prune;
   StepTimings timings;
-  std::vector<float> feature;  // mean of the tapped current-frame rows, when tap_layer >= 1
+  // At a model call, per LanguageModel::tap_layers(): the mean of the current frame's tapped
+  // rows (embedding_dim floats).
+  std::vector<std::vector<float>> features;
+  // At a model call with DriverOptions::vision_features or a head that reads them: the current
+  // frame's VisionEncoder tower mean.
+  std::vector<float> vision_feature;
+  // At a model call with a stop head: its rank r_t in [0, 1]; NaN otherwise.
+  float stop_rank = std::numeric_limits<float>::quiet_NaN();
+  // The head's trigger fired at this call: the step returns STOP instead of the chunk's first
+  // action (`chunk` still holds what the backbone answered).
+  bool stop_head_fired = false;
 };
 
 // Memory the driver holds for an episode, reported so it can be bounded.
@@ -251,12 +321,17 @@ struct DriverMemory {
   size_t cached_embedding_bytes = 0, cached_image_bytes = 0, frames = 0;
 };
 
-// Drives one episode at a time: observations in, one action per step out (SPEC §3).
+// Drives one episode at a time: observations in, one action per step out (StreamVLN's turn
+// protocol, docs/driver.md).
 class Driver {
  public:
-  // The models must outlive the driver; the LLM context must hold a whole window.
+  // The models (and the stop head, when given) must outlive the driver; the LLM context must
+  // hold a whole window. With a stop head the LLM must tap the head's layer; the head then
+  // ranks every model call and its trigger may end the episode with a STOP (the backbone's
+  // own STOP still stops).
   static std::unique_ptr<Driver> create(VisionEncoder& vision, LanguageModel& llm,
-                                        const DriverOptions& options = {});
+                                        const DriverOptions& options = {},
+                                        const StopHead* stop_head = nullptr);
   virtual ~Driver() = default;
   virtual void reset(const std::string& instruction) = 0;
   virtual StepResult step(const Observation& observation) = 0;

@@ -50,8 +50,8 @@ telemetry::StepRecord step_record(const StepResult& step) {
   set(Phase::kPrefill, t.prefill_ms);
   set(Phase::kDecode, t.decode_ms);
   set(Phase::kPrune, t.prune_ms);
-  set(Phase::kStopHead, 0);
-  const double timed = t.vision_ms + t.prefill_ms + t.decode_ms + t.prune_ms;
+  set(Phase::kStopHead, t.stop_head_ms);
+  const double timed = t.vision_ms + t.prefill_ms + t.decode_ms + t.prune_ms + t.stop_head_ms;
   set(Phase::kBuffered, step.generated ? 0 : std::max(0.0, t.total_ms - timed));
   r.total_seconds = t.total_ms / 1e3;
   return r;

@@ -17,9 +17,9 @@ namespace edgevln::bench {
 
 // The driver's per-call timings as a telemetry record. Kind: a model call that began a
 // window is kWindowBoundary, another model call kGeneration, else kBuffered. Phases:
-// vision, prefill (tap copy included), decode, prune from StepTimings; stop_head is 0 (no
-// stop head exists yet); on a buffered step `buffered` is what the step spent beyond its
-// timed phases (caching the frame, popping the chunk), so its untimed time is 0.
+// vision, prefill (tap copy included), decode, prune and stop_head from StepTimings; on a
+// buffered step `buffered` is what the step spent beyond its timed phases (caching the frame,
+// popping the chunk), so its untimed time is 0.
 telemetry::StepRecord step_record(const StepResult& step);
 
 struct ReplayOptions {

@@ -12,17 +12,6 @@
 
 namespace edgevln::cli {
 
-namespace {
-
-void add_camera_options(CLI::App* cmd, sim::CameraConfig& camera) {
-  cmd->add_option("--width", camera.width, "camera width in pixels")->capture_default_str();
-  cmd->add_option("--height", camera.height, "camera height in pixels")->capture_default_str();
-  cmd->add_option("--hfov", camera.hfov_deg, "horizontal field of view, degrees")
-      ->capture_default_str();
-}
-
-}  // namespace
-
 void add_benchmark_commands(CLI::App& app) {
   auto episodes = std::make_shared<eval::EpisodesOptions>();
   auto* e =

@@ -57,10 +57,12 @@ void add_serve_command(CLI::App& app) {
     } restore{&previous};
 
     auto models = load_models(*args);
-    serve::Server server(*models.vision, *models.llm, options, *o);
+    serve::Server server(*models.vision, *models.llm, options, *o, models.stop_head.get());
     const int port = server.bind();
     std::printf("edgevln serve: listening on http://%s:%d\n", o->host.c_str(), port);
     std::printf("edgevln serve: answer decoding: %s\n", decoding_summary(options).c_str());
+    std::printf("edgevln serve: stop head: %s\n",
+                stop_head_summary(models.stop_head.get(), options).c_str());
     std::fflush(stdout);
     std::atomic<bool> signalled{false};
     std::thread waiter([&] {

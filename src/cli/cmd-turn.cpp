@@ -32,7 +32,7 @@ void add_turn_command(CLI::App& app) {
     runtime.threads = a->threads;
     LanguageModel::Options llm_options;
     llm_options.context = a->context;
-    llm_options.tap_layer = a->tap_layer;
+    if (a->tap_layer != -1) llm_options.tap_layers = {a->tap_layer};
     llm_options.exact_attention = a->exact_attention;
     auto llm = LanguageModel::load(a->model, llm_options, runtime);
     auto vision = VisionEncoder::load(a->vision, runtime);

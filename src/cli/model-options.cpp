@@ -1,5 +1,9 @@
 #include "cli/model-options.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
 #include "model/backbone-format.h"
 
 namespace edgevln::cli {
@@ -13,6 +17,8 @@ void add_model_options(CLI::App* cmd, ModelArgs& a, bool required) {
   }
   cmd->add_option("--strategy", a.strategy, "fast | faithful")->capture_default_str();
   cmd->add_option("--gpu-layers", a.gpu_layers, "LLM layers on the GPU backend");
+  cmd->add_option("--stop-head", a.stop_head,
+                  "stop-head GGUF (docs/stop-heads.md): its trigger may end an episode");
   add_driver_options(cmd, a);
 }
 
@@ -26,7 +32,18 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->add_flag("--vision-gpu", a.vision_gpu, "run the vision tower on the GPU backend");
   cmd->add_flag("--no-repack", a.no_repack,
                 "CPU: keep weights only in the mapped file (no repacked copy; slower matmuls)");
-  cmd->add_option("--tap-layer", a.driver.tap_layer, "HF hidden_states index to tap (-1 = none)");
+  cmd->add_option("--tap-layer", a.tap_layers,
+                  "HF hidden_states indices to tap, e.g. 20,24 (the stop head's is added)")
+      ->delimiter(',');
+  cmd->add_option("--stop-threshold", a.stop_threshold,
+                  "stop head trigger: running maximum to exceed (default: the head file's)")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--stop-margin", a.stop_margin,
+                  "stop head trigger: drop below the maximum (default: the head file's)")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--stop-min-steps", a.stop_min_steps,
+                  "stop head trigger: decisions before it may fire (default: the head file's)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--window", a.driver.window_steps, "steps per KV window")->capture_default_str();
   cmd->add_option("--memory-frames", a.driver.memory_frames, "memory frames re-injected")
       ->capture_default_str();
@@ -67,6 +84,13 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->option_defaults()->group(previous_group);
 }
 
+void add_camera_options(CLI::App* cmd, sim::CameraConfig& camera) {
+  cmd->add_option("--width", camera.width, "camera width in pixels")->capture_default_str();
+  cmd->add_option("--height", camera.height, "camera height in pixels")->capture_default_str();
+  cmd->add_option("--hfov", camera.hfov_deg, "horizontal field of view, degrees")
+      ->capture_default_str();
+}
+
 std::vector<std::string> given_driver_options(const CLI::App& cmd) {
   std::vector<std::string> words;
   for (const CLI::Option* option : cmd.get_options()) {
@@ -94,6 +118,17 @@ DriverOptions driver_options(const ModelArgs& a) {
   }
   options.prune.enabled = !a.no_prune;
   options.restricted_head = !a.full_head;
+  const bool trigger_given =
+      !std::isnan(a.stop_threshold) || !std::isnan(a.stop_margin) || a.stop_min_steps >= 0;
+  if (trigger_given) {
+    if (a.stop_head.empty())
+      throw Error("--stop-threshold/--stop-margin/--stop-min-steps: given without --stop-head");
+    StopTrigger trigger = StopHead::load(a.stop_head)->trigger();
+    if (!std::isnan(a.stop_threshold)) trigger.threshold = a.stop_threshold;
+    if (!std::isnan(a.stop_margin)) trigger.margin = a.stop_margin;
+    if (a.stop_min_steps >= 0) trigger.min_steps = a.stop_min_steps;
+    options.stop_trigger = trigger;
+  }
   const TrainedDecoding trained =
       a.model.empty() ? TrainedDecoding{} : read_trained_decoding(GgufFile(a.model));
   if (a.no_constrain || a.constrain)
@@ -120,8 +155,27 @@ std::string decoding_summary(const DriverOptions& o) {
          (o.restricted_head ? "logits of its 5 tokens only" : "llama.cpp's full output head");
 }
 
+std::string stop_head_summary(const StopHead* head, const DriverOptions& options) {
+  if (!head) return "none";
+  const StopTrigger t = options.stop_trigger.value_or(head->trigger());
+  char line[256];
+  std::snprintf(line, sizeof(line), "%s (%s), trigger threshold %.3g margin %.3g min_steps %d%s",
+                head->path().c_str(), head->kind().c_str(), static_cast<double>(t.threshold),
+                static_cast<double>(t.margin), t.min_steps,
+                options.stop_trigger ? " (from the flags)" : "");
+  return line;
+}
+
 LoadedBackbone load_models(const ModelArgs& a) {
   if (a.model.empty() || a.vision.empty()) throw Error("--model and --vision are required");
+  LoadedBackbone b;
+  std::vector<int> taps = a.tap_layers;
+  if (!a.stop_head.empty()) {
+    b.stop_head = StopHead::load(a.stop_head);
+    const int layer = b.stop_head->tap_layer();
+    if (layer >= 1 && std::find(taps.begin(), taps.end(), layer) == taps.end())
+      taps.push_back(layer);
+  }
   RuntimeOptions runtime;
   runtime.threads = a.threads;
   runtime.gpu_layers = a.gpu_layers;
@@ -129,18 +183,18 @@ LoadedBackbone load_models(const ModelArgs& a) {
   runtime.repack_weights = !a.no_repack;
   LanguageModel::Options llm_options;
   llm_options.context = a.context;
-  llm_options.tap_layer = a.driver.tap_layer;
+  llm_options.tap_layers = taps;
   llm_options.exact_attention = a.exact_attention;
-  LoadedBackbone b;
   b.llm = LanguageModel::load(a.model, llm_options, runtime);
   b.vision = VisionEncoder::load(a.vision, runtime);
+  if (b.stop_head) b.stop_head->check_backbone(*b.vision, *b.llm);
   return b;
 }
 
 LoadedBackbone load_backbone(const ModelArgs& a) {
   const DriverOptions options = driver_options(a);
   LoadedBackbone b = load_models(a);
-  b.driver = Driver::create(*b.vision, *b.llm, options);
+  b.driver = Driver::create(*b.vision, *b.llm, options, b.stop_head.get());
   return b;
 }
 

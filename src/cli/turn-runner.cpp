@@ -38,7 +38,7 @@ TurnReport run_first_turn(LanguageModel& llm, VisionEncoder& vision, const std::
   report.prefill_ms = prefill.ms;
   report.decode_ms = generation.decode_ms;
   report.decode_steps = generation.decode_steps;
-  report.tapped = prefill.tapped;
+  if (!prefill.tapped.empty()) report.tapped = prefill.tapped.front();
   report.tapped_rows = prefill.tapped_rows;
   return report;
 }

@@ -1,1 +1,1 @@
-target_sources(edgevln PRIVATE actions.cpp atomic-file.cpp backend-log.cpp npy.cpp)
+target_sources(edgevln PRIVATE actions.cpp append-file.cpp atomic-file.cpp backend-log.cpp npy.cpp sha256.cpp)

@@ -15,7 +15,8 @@ namespace edgevln {
 
 struct CachedFrame {
   Image image;
-  std::vector<float> embedding;  // empty until encoded
+  std::vector<float> embedding;   // empty until encoded
+  std::vector<float> tower_mean;  // with the embedding, where vision features are wanted
   bool has_cells = false;
   prune::CellVoxels cells;
 };

@@ -19,6 +19,10 @@ nlohmann::json step_json(const StepResult& r) {
     j["drafted_tokens"] = r.drafted_tokens;
     j["accepted_tokens"] = r.accepted_tokens;
     if (std::isfinite(r.decision_margin)) j["decision_margin"] = r.decision_margin;
+    if (!std::isnan(r.stop_rank)) {
+      j["stop_rank"] = r.stop_rank;
+      j["stop_head_fired"] = r.stop_head_fired;
+    }
     if (r.window_start)
       j["prune"] = {{"tokens_in", r.prune.tokens_in},
                     {"tokens_kept", r.prune.tokens_kept},
@@ -27,8 +31,9 @@ nlohmann::json step_json(const StepResult& r) {
   }
   j["ms"] = {{"vision", r.timings.vision_ms}, {"prefill", r.timings.prefill_ms},
              {"decode", r.timings.decode_ms}, {"prune", r.timings.prune_ms},
-             {"tap", r.timings.tap_ms},       {"total", r.timings.total_ms}};
-  if (!r.feature.empty()) j["feature_dim"] = r.feature.size();
+             {"tap", r.timings.tap_ms},       {"stop_head", r.timings.stop_head_ms},
+             {"total", r.timings.total_ms}};
+  if (!r.features.empty()) j["feature_dim"] = r.features.front().size();
   return j;
 }
 

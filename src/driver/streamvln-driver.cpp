@@ -1,4 +1,4 @@
-// The driver: StreamVLN's streaming loop (SPEC §3) over the public model interfaces.
+// The driver: StreamVLN's streaming loop (docs/driver.md) over the public model interfaces.
 //
 // Both strategies build the same token sequence in the KV cache and pick every token with the
 // same AnswerDecoder, so they return the same actions. The fast one gets there with less work:
@@ -7,6 +7,7 @@
 // forward pass (greedy speculative decoding: rejected positions leave the cache).
 #include <edgevln/edgevln.h>
 
+#include <algorithm>
 #include <deque>
 
 #include "common/elapsed.h"
@@ -18,6 +19,8 @@
 #include "driver/memory-schedule.h"
 #include "driver/streamvln-prompt.h"
 #include "prune/voxel-pruner.h"
+#include "stop/head-inputs.h"
+#include "stop/stop-trigger.h"
 #include "vision/image-resize.h"
 
 namespace edgevln {
@@ -26,7 +29,8 @@ namespace {
 
 class StreamVlnDriver final : public Driver {
  public:
-  StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm, const DriverOptions& options);
+  StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm, const DriverOptions& options,
+                  const StopHead* stop_head);
 
   void reset(const std::string& instruction) override;
   StepResult step(const Observation& observation) override;
@@ -39,6 +43,7 @@ class StreamVlnDriver final : public Driver {
   const std::vector<float>& embedding_of(int step, StepResult& result);
   std::vector<std::vector<float>> memory_blocks(int window_start, StepResult& result);
   std::vector<int32_t> decode_answer(std::vector<Segment> segments, StepResult& result);
+  bool rank_decision(StepResult& result);
   std::string next_phrase();
 
   VisionEncoder& vision_;
@@ -57,16 +62,26 @@ class StreamVlnDriver final : public Driver {
   std::vector<int32_t> cached_prefix_;  // fast: tokens of the cache's first text segment
   uint64_t phrase_state_ = 0;
   FrameCache frames_;
-  std::vector<float> scratch_embedding_;  // faithful: this call's re-encoded frame
+  std::vector<float> scratch_embedding_;   // faithful: this call's re-encoded frame
+  std::vector<float> scratch_tower_mean_;  // ... and its tower mean
+
+  const StopHead* stop_head_;
+  StopTrigger stop_trigger_;
+  bool wants_vision_ = false;
+  int head_tap_index_ = -1;  // the head's layer among llm_.tap_layers()
+  std::unique_ptr<StopHead::Episode> stop_episode_;
+  stop::TriggerState trigger_state_{StopTrigger{}};
+  std::vector<float> instruction_feature_;  // for a head that reads the instruction
 };
 
 StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
-                                 const DriverOptions& options)
+                                 const DriverOptions& options, const StopHead* stop_head)
     : vision_(vision),
       llm_(llm),
       options_(options),
       decoder_(llm, options.constrain_to_actions, options.min_chunk_actions,
-               options.max_chunk_actions) {
+               options.max_chunk_actions),
+      stop_head_(stop_head) {
   if (vision.embedding_dim() != llm.embedding_dim())
     throw Error("driver: the vision file projects to " + std::to_string(vision.embedding_dim()) +
                 " but the LLM's embedding_length is " + std::to_string(llm.embedding_dim()));
@@ -78,6 +93,15 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
                 std::to_string(options.max_chunk_actions) + ", expected 1 <= min <= max");
   llm.restrict_logits(options.restricted_head ? decoder_.choosable_tokens()
                                               : std::vector<int32_t>{});
+  if (stop_head_) {
+    stop_head_->check_backbone(vision, llm);
+    stop_trigger_ = options.stop_trigger.value_or(stop_head_->trigger());
+    const auto& taps = llm.tap_layers();
+    if (stop_head_->tap_layer() >= 1)
+      head_tap_index_ = static_cast<int>(
+          std::find(taps.begin(), taps.end(), stop_head_->tap_layer()) - taps.begin());
+  }
+  wants_vision_ = options.vision_features || (stop_head_ && stop_head_->vision_width() > 0);
   grid_ = prune::token_grid(vision.tokens_per_frame());
   schedule_ = {options.window_steps, options.memory_frames,
                options.constrain_to_actions ? options.max_chunk_actions : 0};
@@ -93,6 +117,12 @@ void StreamVlnDriver::reset(const std::string& instruction) {
   last_chunk_.assign(4, Action::Forward);
   phrase_state_ = options_.phrase_seed;
   frames_.clear();
+  if (stop_head_) {
+    stop_episode_ = stop_head_->begin_episode();
+    trigger_state_ = stop::TriggerState(stop_trigger_);
+    if (stop_head_->instruction_width() > 0)
+      instruction_feature_ = stop::instruction_embedding(llm_, instruction);
+  }
 }
 
 std::string StreamVlnDriver::next_phrase() {
@@ -146,14 +176,17 @@ const std::vector<float>& StreamVlnDriver::embedding_of(int step, StepResult& re
   if (!frame) throw Error("driver: frame of step " + std::to_string(step) + " is not cached");
   if (fast() && !frame->embedding.empty()) return frame->embedding;
   VisionTiming timing;
-  auto embedding = vision_.encode(frame->image, &timing);
+  std::vector<float> tower_mean;
+  auto embedding = vision_.encode(frame->image, &timing, wants_vision_ ? &tower_mean : nullptr);
   result.timings.vision_ms += timing.preprocess_ms + timing.compute_ms;
   ++result.frames_encoded;
   if (!fast()) {  // StreamVLN re-encodes every image it needs, every time
     scratch_embedding_ = std::move(embedding);
+    scratch_tower_mean_ = std::move(tower_mean);
     return scratch_embedding_;
   }
   frame->embedding = std::move(embedding);
+  frame->tower_mean = std::move(tower_mean);
   return frame->embedding;
 }
 
@@ -179,7 +212,7 @@ std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(int window_start,
 
 void StreamVlnDriver::call_model(int step, StepResult& result) {
   result.generated = true;
-  const bool tap = options_.tap_layer >= 1;
+  const bool tap = !llm_.tap_layers().empty();
   const std::string phrase = next_phrase();
   std::vector<Segment> segments;
   if (!window_open_) {
@@ -209,11 +242,33 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     if (pending_stop_ >= 0)
       segments.insert(segments.begin(), Segment::from_tokens({pending_stop_}));
   }
+  // The current frame was encoded last (memory first), so the faithful scratch holds it.
+  if (wants_vision_) result.vision_feature = fast() ? frames_.find(step)->tower_mean : scratch_tower_mean_;
   const auto tokens = decode_answer(std::move(segments), result);
   result.text = llm_.detokenize(tokens);
   result.chunk = parse_actions(result.text);
-  queue_.assign(result.chunk.begin(), result.chunk.end());
   last_chunk_ = result.chunk;
+  // The answer is decoded whatever the head says, so the cache holds the same tokens as
+  // without it and a driver stepped past the STOP goes on as the backbone would.
+  if (rank_decision(result)) {
+    result.stop_head_fired = true;
+    queue_.assign(1, Action::Stop);
+  } else {
+    queue_.assign(result.chunk.begin(), result.chunk.end());
+  }
+}
+
+bool StreamVlnDriver::rank_decision(StepResult& result) {
+  if (!stop_episode_) return false;
+  const auto start = Clock::now();
+  StopHeadInputs inputs;
+  if (head_tap_index_ >= 0) inputs.hidden = result.features.at(static_cast<size_t>(head_tap_index_)).data();
+  if (stop_head_->vision_width() > 0) inputs.vision = result.vision_feature.data();
+  if (stop_head_->instruction_width() > 0) inputs.instruction = instruction_feature_.data();
+  result.stop_rank = stop_episode_->rank(inputs);
+  const bool fire = trigger_state_.update(result.stop_rank);
+  result.timings.stop_head_ms = ms_since(start);
+  return fire;
 }
 
 std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segments,
@@ -241,10 +296,13 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
   result.timings.tap_ms = prefill.tap_ms;
   if (prefill.tapped_rows > 0) {
     const size_t dim = static_cast<size_t>(llm_.embedding_dim());
-    result.feature.assign(dim, 0.0f);
-    for (int r = 0; r < prefill.tapped_rows; ++r)
-      for (size_t d = 0; d < dim; ++d) result.feature[d] += prefill.tapped[r * dim + d];
-    for (auto& v : result.feature) v /= static_cast<float>(prefill.tapped_rows);
+    for (const std::vector<float>& tapped : prefill.tapped) {
+      std::vector<float> mean(dim, 0.0f);
+      for (int r = 0; r < prefill.tapped_rows; ++r)
+        for (size_t d = 0; d < dim; ++d) mean[d] += tapped[r * dim + d];
+      for (auto& v : mean) v /= static_cast<float>(prefill.tapped_rows);
+      result.features.push_back(std::move(mean));
+    }
   }
 
   const auto decode_start = Clock::now();
@@ -289,8 +347,8 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
 }  // namespace
 
 std::unique_ptr<Driver> Driver::create(VisionEncoder& vision, LanguageModel& llm,
-                                       const DriverOptions& options) {
-  return std::make_unique<StreamVlnDriver>(vision, llm, options);
+                                       const DriverOptions& options, const StopHead* stop_head) {
+  return std::make_unique<StreamVlnDriver>(vision, llm, options, stop_head);
 }
 
 }  // namespace edgevln

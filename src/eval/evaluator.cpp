@@ -19,11 +19,6 @@ namespace {
 
 using nlohmann::json;
 
-std::string shard_suffix(const EvalOptions& o) {
-  if (o.shard_count == 1) return "";
-  return "-shard-" + std::to_string(o.shard_index) + "-of-" + std::to_string(o.shard_count);
-}
-
 json run_record(const EvalOptions& o, int expected) {
   return {
       {"episodes", o.episodes_path},
@@ -38,7 +33,13 @@ json run_record(const EvalOptions& o, int expected) {
       {"expected", expected}};
 }
 
-// A rerun must use the arguments of the run it resumes.
+}  // namespace
+
+std::string shard_suffix(int index, int count) {
+  if (count == 1) return "";
+  return "-shard-" + std::to_string(index) + "-of-" + std::to_string(count);
+}
+
 void check_or_write_run_file(const std::string& path, const json& now) {
   if (file_exists(path)) {
     json before;
@@ -58,8 +59,6 @@ void check_or_write_run_file(const std::string& path, const json& now) {
   }
   write_maybe_gzip(path, now.dump(2) + "\n");
 }
-
-}  // namespace
 
 void parse_shard(const std::string& text, int* index, int* count) {
   const size_t slash = text.find('/');
@@ -97,6 +96,36 @@ AgentFactory baseline_agent_factory(const std::string& name, uint64_t seed,
   return [name, seed, expert]() { return make_baseline_agent(name, seed, expert); };
 }
 
+void require_renderable_scenes(const EpisodeSet& set, const std::vector<size_t>& positions,
+                               const std::string& where) {
+  std::set<std::string> bad;
+  for (size_t k : positions) {
+    int n = 0;
+    if (!sim::parse_house_scene_id(set.episodes[k].scene_id, &n))
+      bad.insert(set.episodes[k].scene_id);
+  }
+  if (!bad.empty())
+    throw Error(
+        where + ": " + std::to_string(bad.size()) +
+        " scene id(s) the embedded simulator cannot render, e.g. \"" + *bad.begin() +
+        "\"; it renders only \"edgevln/house_NNNN\" scenes. Real VLN-CE scenes need Habitat: see "
+        "docs/evaluation.md, \"Habitat bridge\"");
+}
+
+GroundTruthMap load_ground_truth(const EvalOptions& o, bool* found) {
+  const std::string gt_path =
+      o.ground_truth_path.empty() ? ground_truth_path_for(o.episodes_path) : o.ground_truth_path;
+  *found = file_exists(gt_path);
+  if (*found) return read_ground_truth(gt_path);
+  if (!o.ground_truth_path.empty()) throw Error(gt_path + ": ground-truth file not found");
+  return {};
+}
+
+std::vector<Point3> gt_locations_of(const Episode& episode, const GroundTruthMap& gt) {
+  const auto it = gt.find(episode.episode_id);
+  return it != gt.end() ? it->second.locations : episode.reference_path;
+}
+
 EpisodeRun run_episode(const Episode& ep, const std::vector<Point3>& gt_locations, Agent& agent,
                        const EvalOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -131,7 +160,10 @@ EpisodeRun run_episode(const Episode& ep, const std::vector<Point3>& gt_location
       traj.stop_called = true;
       break;
     }
-    if (env.step(a).collided) ++run.result.collisions;
+    if (env.step(a).collided) {
+      ++run.result.collisions;
+      run.collision_steps.push_back(step);
+    }
     traj.positions.push_back(env.state().position);
     traj.distances_to_goal.push_back(env.distance_to_goal());
   }
@@ -154,6 +186,7 @@ EpisodeRun run_episode(const Episode& ep, const std::vector<Point3>& gt_location
   r.agent = o.agent_name;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   run.positions = std::move(traj.positions);
+  run.distances = std::move(traj.distances_to_goal);
   return run;
 }
 
@@ -164,30 +197,12 @@ EvalSummary run_eval(const EvalOptions& o, const AgentFactory& make_agent) {
   const EpisodeSet set = read_episodes(o.episodes_path);
   const std::vector<size_t> mine =
       shard_positions(set.episodes.size(), o.shard_index, o.shard_count, o.limit);
-  // Refuse scenes we cannot render before running anything.
-  std::set<std::string> bad;
-  for (size_t k : mine) {
-    int n = 0;
-    if (!sim::parse_house_scene_id(set.episodes[k].scene_id, &n))
-      bad.insert(set.episodes[k].scene_id);
-  }
-  if (!bad.empty())
-    throw Error(
-        o.episodes_path + ": " + std::to_string(bad.size()) +
-        " scene id(s) the embedded simulator cannot render, e.g. \"" + *bad.begin() +
-        "\"; it renders only \"edgevln/house_NNNN\" scenes. Real VLN-CE scenes need Habitat: see "
-        "docs/evaluation.md, \"Habitat bridge\"");
-  std::string gt_path =
-      o.ground_truth_path.empty() ? ground_truth_path_for(o.episodes_path) : o.ground_truth_path;
-  GroundTruthMap gt;
-  const bool have_gt = file_exists(gt_path);
-  if (have_gt)
-    gt = read_ground_truth(gt_path);
-  else if (!o.ground_truth_path.empty())
-    throw Error(gt_path + ": ground-truth file not found");
+  require_renderable_scenes(set, mine, o.episodes_path);
+  bool have_gt = false;
+  const GroundTruthMap gt = load_ground_truth(o, &have_gt);
 
   make_directories(o.out_dir);
-  const std::string suffix = shard_suffix(o);
+  const std::string suffix = shard_suffix(o.shard_index, o.shard_count);
   check_or_write_run_file(o.out_dir + "/run" + suffix + ".json",
                           run_record(o, static_cast<int>(mine.size())));
   const std::string results_path = o.out_dir + "/results" + suffix + ".jsonl";
@@ -208,13 +223,7 @@ EvalSummary run_eval(const EvalOptions& o, const AgentFactory& make_agent) {
     const Episode& ep = set.episodes[k];
     if (done.count(ep.episode_id)) continue;
     if (!agent) agent = make_agent();
-    std::vector<Point3> gt_locations;
-    const auto it = gt.find(ep.episode_id);
-    if (it != gt.end())
-      gt_locations = it->second.locations;
-    else
-      gt_locations = ep.reference_path;
-    const EpisodeRun run = run_episode(ep, gt_locations, *agent, o);
+    const EpisodeRun run = run_episode(ep, gt_locations_of(ep, gt), *agent, o);
     append_result_line(results_path, run.result);
     done.insert(ep.episode_id);
     results.push_back(run.result);

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -48,6 +49,21 @@ std::vector<size_t> shard_positions(size_t episode_count, int shard_index, int s
 AgentFactory baseline_agent_factory(const std::string& name, uint64_t seed,
                                     const sim::FollowerConfig& expert = {});
 
+// The pieces of run_eval that other closed-loop runs (stop-head collection) share:
+// "" for one shard, else "-shard-i-of-N" (the suffix of a shard's file names).
+std::string shard_suffix(int index, int count);
+// A rerun must use the arguments of the run it resumes: writes `record` to `path`, or checks
+// that the one there holds the same values.
+void check_or_write_run_file(const std::string& path, const nlohmann::json& record);
+// Throws naming `where` when an episode's scene is not one the embedded simulator renders.
+void require_renderable_scenes(const EpisodeSet& set, const std::vector<size_t>& positions,
+                               const std::string& where);
+// The ground truth the options name (or FILE_gt.json.gz beside the episodes, when there);
+// `found` says whether there was one.
+GroundTruthMap load_ground_truth(const EvalOptions& options, bool* found);
+// nDTW's reference: the ground-truth locations, else the episode's reference path.
+std::vector<Point3> gt_locations_of(const Episode& episode, const GroundTruthMap& gt);
+
 // Runs (or resumes) the evaluation; returns the summary of the shard's results so far.
 EvalSummary run_eval(const EvalOptions& options, const AgentFactory& make_agent);
 // CLI entry: runs, prints the table, returns 0.
@@ -56,7 +72,9 @@ int run_eval_command(const EvalOptions& options, const AgentFactory& make_agent)
 // One episode in closed loop (also used by `record`); fills the trajectory for maps.
 struct EpisodeRun {
   EpisodeResult result;
-  std::vector<Point3> positions;
+  std::vector<Point3> positions;  // start, then after every action
+  std::vector<double> distances;  // geodesic distance to the goal at each position
+  std::vector<int> collision_steps;  // the steps whose action collided (and slid)
 };
 EpisodeRun run_episode(const Episode& episode, const std::vector<Point3>& gt_locations,
                        Agent& agent, const EvalOptions& options);

@@ -1,7 +1,6 @@
 #include "eval/results.h"
 
 #include <dirent.h>
-#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -13,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "common/append-file.h"
 #include "edgevln/edgevln.h"
 #include "eval/gzip-file.h"
 
@@ -114,47 +114,16 @@ EpisodeResult result_from_json(const std::string& line, const std::string& where
 
 std::vector<EpisodeResult> read_results_file(const std::string& path, bool repair) {
   std::vector<EpisodeResult> out;
-  if (!file_exists(path)) return out;
-  const std::string text = read_plain(path);
-  const size_t last_nl = text.rfind('\n');
-  const size_t complete = last_nl == std::string::npos ? 0 : last_nl + 1;
-  if (complete < text.size() && repair) {
-    // The tail of a killed run: drop it so the next append starts on a fresh line.
-    if (::truncate(path.c_str(), static_cast<off_t>(complete)) != 0)
-      throw Error(path + ": cannot truncate the partial last line (" + std::strerror(errno) + ")");
-  }
-  size_t start = 0;
-  int line_no = 0;
-  while (start < complete) {
-    const size_t end = text.find('\n', start);
-    ++line_no;
-    const std::string line = text.substr(start, end - start);
-    start = end + 1;
-    if (line.empty()) continue;
-    out.push_back(result_from_json(line, path + ":" + std::to_string(line_no)));
-  }
+  const auto lines = read_complete_lines(path, repair);
+  for (size_t i = 0; i < lines.size(); ++i)
+    if (!lines[i].empty())
+      out.push_back(result_from_json(lines[i], path + ":" + std::to_string(i + 1)));
   return out;
 }
 
 void append_result_line(const std::string& path, const EpisodeResult& r) {
   const std::string line = result_to_json_line(r) + "\n";
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  if (fd < 0) throw Error(path + ": cannot open for appending (" + std::strerror(errno) + ")");
-  size_t done = 0;
-  while (done < line.size()) {
-    const ssize_t n = ::write(fd, line.data() + done, line.size() - done);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      ::close(fd);
-      throw Error(path + ": write failed (" + std::strerror(errno) + ")");
-    }
-    done += static_cast<size_t>(n);
-  }
-  if (::fsync(fd) != 0) {
-    ::close(fd);
-    throw Error(path + ": fsync failed (" + std::strerror(errno) + ")");
-  }
-  ::close(fd);
+  append_durably(path, line.data(), line.size());
 }
 
 EvalSummary summarize(const std::vector<EpisodeResult>& results, int expected) {

@@ -39,12 +39,12 @@ Segment Segment::from_embeddings(std::vector<float> rows, bool tap) {
 
 namespace {
 
-// State the eval callback reads: which tensor to copy and which rows of this ubatch, and
+// State the eval callback reads: which tensors to copy and which rows of this ubatch, and
 // whether to take the final-norm rows and stop before llama.cpp's output head.
 struct Tap {
-  std::string tensor_name;  // "l_out-N"
-  std::vector<int> rows;    // rows of the current ubatch to copy
-  std::vector<float>* sink = nullptr;
+  std::vector<std::string> tensor_names;  // "l_out-N", one per tap layer
+  std::vector<int> rows;                  // rows of the current ubatch to copy
+  std::vector<std::vector<float>>* sinks = nullptr;  // one per tensor name
   int n_embd = 0;
   double ms = 0;
   std::vector<float>* head_input = nullptr;  // set: copy "result_norm" here, skip the head
@@ -58,15 +58,17 @@ bool tap_callback(ggml_tensor* t, bool ask, void* user_data) {
     ggml_backend_tensor_get(t, tap->head_input->data(), 0, ggml_nbytes(t));
     return false;  // the rest of the graph is the output head: not computed
   }
-  if (tap->rows.empty() || tap->tensor_name != t->name) return false;
+  if (tap->rows.empty()) return false;
+  const auto name = std::find(tap->tensor_names.begin(), tap->tensor_names.end(), t->name);
+  if (name == tap->tensor_names.end()) return false;
   if (ask) return true;
   const auto start = Clock::now();
+  std::vector<float>& sink = (*tap->sinks)[static_cast<size_t>(name - tap->tensor_names.begin())];
   const size_t row_bytes = static_cast<size_t>(tap->n_embd) * sizeof(float);
   for (int row : tap->rows) {
-    const size_t at = tap->sink->size();
-    tap->sink->resize(at + static_cast<size_t>(tap->n_embd));
-    ggml_backend_tensor_get(t, tap->sink->data() + at, static_cast<size_t>(row) * t->nb[1],
-                            row_bytes);
+    const size_t at = sink.size();
+    sink.resize(at + static_cast<size_t>(tap->n_embd));
+    ggml_backend_tensor_get(t, sink.data() + at, static_cast<size_t>(row) * t->nb[1], row_bytes);
   }
   tap->ms += ms_since(start);
   return true;
@@ -81,7 +83,9 @@ class LlamaLanguageModel final : public LanguageModel {
   int embedding_dim() const override { return n_embd_; }
   int layer_count() const override { return n_layer_; }
   int context_size() const override { return n_ctx_; }
+  const std::vector<int>& tap_layers() const override { return tap_layers_; }
   std::vector<int32_t> tokenize(const std::string& text) const override;
+  std::vector<float> embed_tokens(const std::vector<int32_t>& tokens) const override;
   std::string detokenize(const std::vector<int32_t>& tokens) const override;
   int position() const override { return position_; }
   void truncate(int position) override;
@@ -119,6 +123,7 @@ class LlamaLanguageModel final : public LanguageModel {
   int n_embd_ = 0, n_layer_ = 0, n_ctx_ = 0, n_batch_ = 0;
   int position_ = 0;
   size_t n_vocab_ = 0;
+  std::vector<int> tap_layers_;
   std::vector<float> logit_rows_;  // kept rows of the last decode, n_vocab_ each
   Tap tap_;
   bool head_on_cpu_ = true;
@@ -139,11 +144,17 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
     GgufFile file(path);  // clear errors before llama.cpp sees the file
     n_layer = read_llm_config(file).n_layer;
   }
-  if (options.tap_layer != -1 &&
-      (options.tap_layer < 1 || options.tap_layer > static_cast<int>(n_layer) - 1))
-    throw Error(path + ": tap layer " + std::to_string(options.tap_layer) +
-                " is out of range: expected 1.." + std::to_string(static_cast<int>(n_layer) - 1) +
-                " (Hugging Face hidden_states index; the last layer's rows are trimmed)");
+  for (size_t i = 0; i < options.tap_layers.size(); ++i) {
+    const int layer = options.tap_layers[i];
+    if (layer < 1 || layer > static_cast<int>(n_layer) - 1)
+      throw Error(path + ": tap layer " + std::to_string(layer) +
+                  " is out of range: expected 1.." + std::to_string(static_cast<int>(n_layer) - 1) +
+                  " (Hugging Face hidden_states index; the last layer's rows are trimmed)");
+    if (std::find(options.tap_layers.begin(), options.tap_layers.begin() + i, layer) !=
+        options.tap_layers.begin() + i)
+      throw Error(path + ": tap layer " + std::to_string(layer) + " is asked for twice");
+  }
+  tap_layers_ = options.tap_layers;
   if (options.context < 16 || options.batch < 1)
     throw Error("language model: context must be >= 16 tokens and batch >= 1");
   llama_model_params mp = llama_model_default_params();
@@ -178,9 +189,9 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   head_on_cpu_ = runtime.gpu_layers == 0 || !llama_supports_gpu_offload();
   repack_weights_ = runtime.repack_weights;
   tap_.n_embd = n_embd_;
-  if (options.tap_layer != -1) tap_.tensor_name = "l_out-" + std::to_string(options.tap_layer - 1);
+  for (int layer : tap_layers_) tap_.tensor_names.push_back("l_out-" + std::to_string(layer - 1));
   // The callback makes the scheduler wait after each split: only where it has work to do.
-  if (options.tap_layer != -1 || head_on_cpu_) {
+  if (!tap_layers_.empty() || head_on_cpu_) {
     cp.cb_eval = tap_callback;
     cp.cb_eval_user_data = &tap_;
   }
@@ -221,6 +232,35 @@ std::string LlamaLanguageModel::detokenize(const std::vector<int32_t>& tokens) c
     if (n > 0) text.append(buffer, static_cast<size_t>(n));
   }
   return text;
+}
+
+std::vector<float> LlamaLanguageModel::embed_tokens(const std::vector<int32_t>& tokens) const {
+  const GgufFile file(path_);
+  const TensorInfo* found = file.find_tensor("token_embd.weight");
+  if (!found || found->shape.size() != 2 || found->shape[0] != n_embd_)
+    throw Error(path_ + ": token_embd.weight: expected a matrix of rows of " +
+                std::to_string(n_embd_) + " floats");
+  const TensorInfo& table = *found;
+  const auto* traits = ggml_get_type_traits(table.type);
+  if (!traits->to_float && table.type != GGML_TYPE_F32)
+    throw Error(path_ + ": token_embd.weight: type " + ggml_type_name(table.type) +
+                " cannot be dequantized");
+  const size_t row_bytes = ggml_row_size(table.type, n_embd_);
+  std::vector<uint8_t> row(row_bytes);
+  std::vector<float> rows(tokens.size() * static_cast<size_t>(n_embd_));
+  for (size_t i = 0; i < tokens.size(); ++i) {
+    if (tokens[i] < 0 || tokens[i] >= table.shape[1])
+      throw Error("language model: token " + std::to_string(tokens[i]) +
+                  " is outside token_embd.weight's " + std::to_string(table.shape[1]) + " rows");
+    file.read_tensor_bytes(table, static_cast<uint64_t>(tokens[i]) * row_bytes, row_bytes,
+                           row.data());
+    float* out = rows.data() + i * static_cast<size_t>(n_embd_);
+    if (table.type == GGML_TYPE_F32)
+      std::memcpy(out, row.data(), row_bytes);
+    else
+      traits->to_float(row.data(), out, n_embd_);
+  }
+  return rows;
 }
 
 void LlamaLanguageModel::truncate(int position) {
@@ -292,7 +332,7 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
   const int first_kept = std::max(logits_from, 0), end_kept = std::min(logits_end, count);
   const int kept = std::max(end_kept - first_kept, 0);
   tap_.rows = tap_rows;
-  tap_.sink = &result->tapped;
+  tap_.sinks = &result->tapped;
   tap_.head_input = restricted_head_ && kept > 0 ? &head_input_ : nullptr;
   head_input_.clear();
   head_input_.reserve(static_cast<size_t>(kept) * static_cast<size_t>(n_embd_));
@@ -366,7 +406,7 @@ PrefillResult LlamaLanguageModel::append(const std::vector<Segment>& segments, L
         throw Error("language model: an embedding segment holds " +
                     std::to_string(segment.embeddings.size()) + " floats, not a multiple of " +
                     std::to_string(n_embd_) + " (the LLM's embedding_length)");
-      if (segment.tap && tap_.tensor_name.empty())
+      if (segment.tap && tap_layers_.empty())
         throw Error("language model: a segment asks for a tap but no tap layer was configured");
       piece.embeddings = segment.embeddings.data();
       piece.count = static_cast<int>(segment.embeddings.size() / n_embd_);
@@ -392,6 +432,7 @@ PrefillResult LlamaLanguageModel::append_pieces(const std::vector<Piece>& pieces
   const auto start = Clock::now();
   tap_.ms = 0;
   PrefillResult result;
+  result.tapped.resize(tap_layers_.size());
   int total = 0;
   for (const auto& piece : pieces) total += piece.count;
   require_room(total);  // before any decode: nothing to roll back

@@ -100,9 +100,9 @@ void check_server_options(const ServerOptions& o) {
 
 struct Server::Impl {
   Impl(VisionEncoder& vision, LanguageModel& llm, const DriverOptions& driver_options,
-       const ServerOptions& server_options)
+       const ServerOptions& server_options, const StopHead* stop_head)
       : options(server_options),
-        backbone(vision, llm, driver_options),
+        backbone(vision, llm, driver_options, stop_head),
         sessions(options.max_sessions, to_ms(options.session_timeout_s),
                  [this](size_t n) { metrics.count_sessions_expired(n); }) {}
 
@@ -222,7 +222,10 @@ void Server::Impl::eval_vln(const httplib::Request& req, httplib::Response& res)
     while (remaining > 0 && !session->stopped) {
       const StepResult step = session->driver->step(observation);
       metrics.count_step(step);
-      if (step.generated) {
+      if (step.stop_head_fired) {  // the head's STOP replaces the chunk
+        actions.push_back(static_cast<int>(Action::Stop));
+        remaining = 1;
+      } else if (step.generated) {
         for (Action a : step.chunk) actions.push_back(static_cast<int>(a));
         remaining = step.chunk.size();
       }
@@ -265,7 +268,7 @@ void Server::Impl::step_session(const httplib::Request& req, httplib::Response& 
   json reply = step_json(step);
   reply["session"] = id;
   if (!step.generated) reply["chunk"] = json::array();
-  reply["stop_rank"] = nullptr;  // no stop head exists yet (docs/serving.md)
+  if (!reply.contains("stop_rank")) reply["stop_rank"] = nullptr;  // no head, or no model call
   reply_json(res, 200, reply);
 }
 
@@ -317,9 +320,9 @@ void Server::Impl::routes() {
 }
 
 Server::Server(VisionEncoder& vision, LanguageModel& llm, const DriverOptions& driver_options,
-               const ServerOptions& options) {
+               const ServerOptions& options, const StopHead* stop_head) {
   check_server_options(options);
-  impl_ = std::make_unique<Impl>(vision, llm, driver_options, options);
+  impl_ = std::make_unique<Impl>(vision, llm, driver_options, options, stop_head);
   auto& http = impl_->http;
   const auto micro = [](double s) { return static_cast<time_t>(s * 1e6) % 1000000; };
   http.set_read_timeout(static_cast<time_t>(options.read_timeout_s), micro(options.read_timeout_s));

@@ -30,9 +30,10 @@ void check_server_options(const ServerOptions& options);
 
 class Server {
  public:
-  // The models must outlive the server; every session gets a driver with `driver_options`.
+  // The models (and the stop head) must outlive the server; every session gets a driver with
+  // `driver_options` and the stop head, when there is one.
   Server(VisionEncoder& vision, LanguageModel& llm, const DriverOptions& driver_options,
-         const ServerOptions& options);
+         const ServerOptions& options, const StopHead* stop_head = nullptr);
   ~Server();
 
   int bind();  // the port bound; throws Error when the address cannot be bound

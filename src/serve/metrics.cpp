@@ -66,6 +66,7 @@ void Metrics::count_step(const StepResult& step) {
   phase_seconds_["decode"] += t.decode_ms / 1000.0;
   phase_seconds_["prune"] += t.prune_ms / 1000.0;
   phase_seconds_["tap"] += t.tap_ms / 1000.0;
+  phase_seconds_["stop_head"] += t.stop_head_ms / 1000.0;
 }
 
 void Metrics::count_request(const std::string& route, int status, double seconds) {

@@ -5,8 +5,8 @@
 namespace edgevln::serve {
 
 SharedBackbone::SharedBackbone(VisionEncoder& vision, LanguageModel& llm,
-                               const DriverOptions& options)
-    : vision_(vision), llm_(llm), options_(options) {}
+                               const DriverOptions& options, const StopHead* stop_head)
+    : vision_(vision), llm_(llm), options_(options), stop_head_(stop_head) {}
 
 std::unique_lock<std::timed_mutex> SharedBackbone::lock(std::chrono::milliseconds wait) {
   std::unique_lock<std::timed_mutex> lock(mutex_, std::defer_lock);
@@ -39,7 +39,7 @@ SharedBackbone::Lease SharedBackbone::acquire(const std::shared_ptr<Session>& se
 std::unique_ptr<Driver> SharedBackbone::create_driver(const std::string& instruction,
                                                       std::chrono::milliseconds wait) {
   auto held = lock(wait);
-  auto driver = Driver::create(vision_, llm_, options_);
+  auto driver = Driver::create(vision_, llm_, options_, stop_head_);
   driver->reset(instruction);
   return driver;
 }

@@ -31,7 +31,8 @@ struct Session {
 
 class SharedBackbone {
  public:
-  SharedBackbone(VisionEncoder& vision, LanguageModel& llm, const DriverOptions& options);
+  SharedBackbone(VisionEncoder& vision, LanguageModel& llm, const DriverOptions& options,
+                 const StopHead* stop_head = nullptr);
 
   // Exclusive use of the models, with the LLM's cache holding `session`'s context.
   class Lease {
@@ -59,6 +60,7 @@ class SharedBackbone {
   VisionEncoder& vision_;
   LanguageModel& llm_;
   DriverOptions options_;
+  const StopHead* stop_head_;  // shared: each driver keeps its own episode state
   std::timed_mutex mutex_;
   std::weak_ptr<Session> owner_;  // whose context the cache holds; expired = nobody's
   std::atomic<uint64_t> switches_{0};

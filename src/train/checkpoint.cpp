@@ -21,7 +21,7 @@ constexpr const char* kEpochSize = "edgevln.checkpoint.epoch_size";
 constexpr const char* kLossSum = "edgevln.checkpoint.epoch_loss_sum";
 constexpr const char* kLabels = "edgevln.checkpoint.epoch_labels";
 constexpr const char* kCorrect = "edgevln.checkpoint.epoch_correct";
-constexpr const char* kKindValue = "backbone-trainer-v1";
+constexpr const char* kExtra = "edgevln.checkpoint.extra.";
 
 int64_t find_key(const GgufFile& file, const char* key, gguf_type type, const char* type_name) {
   const int64_t id = gguf_find_key(file.raw(), key);
@@ -41,10 +41,13 @@ int64_t get_i64(const GgufFile& file, const char* key) {
 
 }  // namespace
 
-void save_checkpoint(const std::string& path, const AdamW& optimizer, const TrainingCounters& c) {
+void save_checkpoint(const std::string& path, const AdamW& optimizer, const TrainingCounters& c,
+                     const std::string& kind, const CheckpointExtras& extras) {
   GgufWriter writer(path);
   gguf_context* meta = writer.meta();
-  writer.set_string(kKind, kKindValue);
+  writer.set_string(kKind, kind);
+  for (const auto& [name, value] : extras)
+    gguf_set_val_f64(meta, (kExtra + name).c_str(), value);
   gguf_set_val_u64(meta, kSeed, c.seed);
   gguf_set_val_i64(meta, kStep, c.step);
   gguf_set_val_i64(meta, kEpoch, c.epoch);
@@ -70,13 +73,14 @@ void save_checkpoint(const std::string& path, const AdamW& optimizer, const Trai
   writer.finish();
 }
 
-TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer) {
+TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer,
+                                 const std::string& kind, CheckpointExtras* extras) {
   if (optimizer.has_gradient())
     throw Error(path + ": cannot load a checkpoint with gradients pending");
   GgufFile file(path);
-  if (file.get_string_or(kKind, "") != kKindValue)
-    throw Error(path + ": key '" + kKind + "' is not '" + kKindValue +
-                "' (expected a checkpoint written by BackboneTrainer::save_checkpoint)");
+  if (file.get_string_or(kKind, "") != kind)
+    throw Error(path + ": key '" + kKind + "' is '" + file.get_string_or(kKind, "(none)") +
+                "', expected '" + kind + "' (a checkpoint of another trainer)");
   TrainingCounters c;
   c.seed = get_u64(file, kSeed);
   c.step = get_i64(file, kStep);
@@ -87,6 +91,13 @@ TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer) {
       gguf_get_val_f64(file.raw(), find_key(file, kLossSum, GGUF_TYPE_FLOAT64, "an f64"));
   c.epoch_labels = get_i64(file, kLabels);
   c.epoch_correct = get_i64(file, kCorrect);
+  CheckpointExtras read_extras;
+  if (extras)
+    for (const auto& [name, value] : *extras) {
+      const std::string key = kExtra + name;
+      read_extras[name] = gguf_get_val_f64(
+          file.raw(), find_key(file, key.c_str(), GGUF_TYPE_FLOAT64, "an f64"));
+    }
   // Check every tensor before changing anything: a bad file leaves the trainer as it was.
   std::vector<const TensorInfo*> infos;
   for (const auto& p : optimizer.parameters()) {
@@ -103,6 +114,7 @@ TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer) {
     p.recompute_active();
   }
   optimizer.set_steps(c.step);
+  if (extras) *extras = read_extras;
   return c;
 }
 

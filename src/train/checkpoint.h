@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 
 #include "train/adamw.h"
@@ -21,10 +22,19 @@ struct TrainingCounters {
   int64_t epoch_labels = 0, epoch_correct = 0;
 };
 
+// Which trainer wrote a checkpoint (edgevln.checkpoint.kind): one cannot resume another's.
+inline constexpr const char* kBackboneCheckpoint = "backbone-trainer-v1";
+// Numbers a trainer keeps beside the counters (edgevln.checkpoint.extra.<name>, f64).
+using CheckpointExtras = std::map<std::string, double>;
+
 // Tensors: "<weight>", "<weight>.adam_m", "<weight>.adam_v" for every parameter.
 void save_checkpoint(const std::string& path, const AdamW& optimizer,
-                     const TrainingCounters& counters);
-// Checks every tensor's name and shape against the optimizer's parameters.
-TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer);
+                     const TrainingCounters& counters, const std::string& kind = kBackboneCheckpoint,
+                     const CheckpointExtras& extras = {});
+// Checks the kind and every tensor's name and shape against the optimizer's parameters; fills
+// each key already in `extras` from the file.
+TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer,
+                                 const std::string& kind = kBackboneCheckpoint,
+                                 CheckpointExtras* extras = nullptr);
 
 }  // namespace edgevln::train

@@ -32,7 +32,9 @@ class GgmlVisionEncoder final : public VisionEncoder {
   int image_size() const override { return static_cast<int>(config_.image_size); }
   int tokens_per_frame() const override { return static_cast<int>(config_.tokens_per_frame()); }
   int embedding_dim() const override { return static_cast<int>(config_.projection_dim); }
-  std::vector<float> encode(const Image& image, VisionTiming* timing) override;
+  int tower_width() const override { return static_cast<int>(config_.width); }
+  std::vector<float> encode(const Image& image, VisionTiming* timing,
+                            std::vector<float>* tower_mean) override;
 
  private:
   void load_weights(const GgufFile& file);
@@ -51,6 +53,7 @@ class GgmlVisionEncoder final : public VisionEncoder {
   ggml_cgraph* graph_ = nullptr;
   ggml_tensor* input_ = nullptr;
   ggml_tensor* output_ = nullptr;
+  ggml_tensor* tower_mean_ = nullptr;
 
   ggml_tensor *patch_w_ = nullptr, *patch_b_ = nullptr, *position_ = nullptr;
   ggml_tensor *mm0_w_ = nullptr, *mm0_b_ = nullptr, *mm2_w_ = nullptr, *mm2_b_ = nullptr;
@@ -205,6 +208,10 @@ void GgmlVisionEncoder::build_graph() {
              config_.tower_gelu);
     x = ggml_add(ctx, x, ggml_add(ctx, ggml_mul_mat(ctx, l.down_w, h), f32(ctx, l.down_b)));
   }
+  // What a stop head reads of the frame: the tower's output averaged over patches.
+  tower_mean_ = ggml_mean(ctx, ggml_cont(ctx, ggml_transpose(ctx, x)));  // [1, width]
+  ggml_set_name(tower_mean_, "tower_mean");
+  ggml_set_output(tower_mean_);
   // Projection happens before pooling, as in StreamVLN: the GELU does not commute with it.
   ggml_tensor* y = gelu(ctx, ggml_add(ctx, ggml_mul_mat(ctx, mm0_w_, x), f32(ctx, mm0_b_)),
                         config_.projector_gelu);
@@ -215,12 +222,14 @@ void GgmlVisionEncoder::build_graph() {
 
   graph_ = ggml_new_graph_custom(ctx, nodes, false);
   ggml_build_forward_expand(graph_, output_);
+  ggml_build_forward_expand(graph_, tower_mean_);
   allocator_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
   if (!ggml_gallocr_alloc_graph(allocator_, graph_))
     throw Error("vision: cannot allocate the compute graph");
 }
 
-std::vector<float> GgmlVisionEncoder::encode(const Image& image, VisionTiming* timing) {
+std::vector<float> GgmlVisionEncoder::encode(const Image& image, VisionTiming* timing,
+                                             std::vector<float>* tower_mean) {
   auto start = Clock::now();
   const auto planes = preprocess_image(image, image_size(), config_.image_mean, config_.image_std);
   ggml_backend_tensor_set(input_, planes.data(), 0, planes.size() * sizeof(float));
@@ -230,6 +239,10 @@ std::vector<float> GgmlVisionEncoder::encode(const Image& image, VisionTiming* t
     throw Error("vision: graph computation failed");
   std::vector<float> tokens(static_cast<size_t>(tokens_per_frame()) * embedding_dim());
   ggml_backend_tensor_get(output_, tokens.data(), 0, tokens.size() * sizeof(float));
+  if (tower_mean) {
+    tower_mean->resize(config_.width);
+    ggml_backend_tensor_get(tower_mean_, tower_mean->data(), 0, config_.width * sizeof(float));
+  }
   if (timing) {
     timing->preprocess_ms = preprocess_ms;
     timing->compute_ms = ms_since(start);

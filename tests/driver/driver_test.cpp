@@ -49,7 +49,7 @@ Models tiny_models(int tap_layer) {
   const auto files = test::tiny_backbone();
   LanguageModel::Options options;
   options.context = 4096;
-  options.tap_layer = tap_layer;
+  if (tap_layer != -1) options.tap_layers = {tap_layer};
   return {VisionEncoder::load(files.vision_path), LanguageModel::load(files.llm_path, options)};
 }
 
@@ -137,7 +137,7 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
   DriverOptions options;
   options.constrain_to_actions = true;
   options.max_chunk_actions = 4;
-  options.tap_layer = 3;
+  options.vision_features = true;
   options.strategy = DriverOptions::Strategy::Faithful;
   auto faithful = Driver::create(*models.vision, *models.llm, options);
   const auto expected = drive(*faithful, 100);
@@ -160,8 +160,13 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
     fast_decode += actual[t].decode_steps;
     pruned += expected[t].prune.tokens_in - expected[t].prune.tokens_kept;
     EXPECT_EQ(actual[t].prune.tokens_kept, expected[t].prune.tokens_kept);
-    ASSERT_EQ(actual[t].feature.size(), 256u);
-    EXPECT_LT(relative_difference(actual[t].feature, expected[t].feature), 1e-4) << "step " << t;
+    ASSERT_EQ(actual[t].features.size(), 1u);
+    ASSERT_EQ(actual[t].features[0].size(), 256u);
+    EXPECT_LT(relative_difference(actual[t].features[0], expected[t].features[0]), 1e-4)
+        << "step " << t;
+    // The fast strategy's cached tower means are the faithful one's re-encoded ones.
+    ASSERT_EQ(actual[t].vision_feature.size(), static_cast<size_t>(models.vision->tower_width()));
+    EXPECT_EQ(actual[t].vision_feature, expected[t].vision_feature) << "step " << t;
     // The same decisions, so the same closest one, up to rounding: the default attention keeps
     // the KV cache in F16, and batches differ between the strategies (measured: ~2e-3).
     ASSERT_TRUE(std::isfinite(expected[t].decision_margin)) << "step " << t;

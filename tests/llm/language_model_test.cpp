@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "driver/streamvln-prompt.h"
+#include "model/gguf-file.h"
 #include "model/inspect.h"
 #include "quant/quantize.h"
 #include "test-support.h"
@@ -16,7 +17,7 @@ namespace {
 std::unique_ptr<LanguageModel> tiny_llm(int tap_layer = -1, int context = 1024) {
   LanguageModel::Options options;
   options.context = context;
-  options.tap_layer = tap_layer;
+  if (tap_layer != -1) options.tap_layers = {tap_layer};
   return LanguageModel::load(test::tiny_backbone().llm_path, options);
 }
 
@@ -98,13 +99,55 @@ TEST(LanguageModel, TapReturnsTheMarkedRowsFromTheSameForwardPass) {
       first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.3f), true);
   const auto prefill = llm->append(prompt);
   EXPECT_EQ(prefill.tapped_rows, 16);
-  ASSERT_EQ(prefill.tapped.size(), 16u * 256u);
+  ASSERT_EQ(prefill.tapped.size(), 1u);
+  ASSERT_EQ(prefill.tapped[0].size(), 16u * 256u);
   // A different current frame changes the tapped rows; the same one reproduces them.
   llm->truncate(0);
   EXPECT_EQ(llm->append(prompt).tapped, prefill.tapped);
   llm->truncate(0);
   auto other = first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.9f), true);
   EXPECT_NE(llm->append(other).tapped, prefill.tapped);
+}
+
+// Several tap layers come from one pass, each as a model tapping it alone returns it.
+TEST(LanguageModel, SeveralTapLayersAreTheSingleTapsRows) {
+  const auto files = test::tiny_backbone();
+  LanguageModel::Options options;
+  options.context = 1024;
+  options.tap_layers = {3, 1};
+  auto both = LanguageModel::load(files.llm_path, options);
+  EXPECT_EQ(both->tap_layers(), (std::vector<int>{3, 1}));
+  auto prompt =
+      first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.3f), true);
+  const auto prefill = both->append(prompt);
+  ASSERT_EQ(prefill.tapped.size(), 2u);
+  EXPECT_NE(prefill.tapped[0], prefill.tapped[1]);
+  EXPECT_EQ(tiny_llm(3)->append(prompt).tapped[0], prefill.tapped[0]);
+  EXPECT_EQ(tiny_llm(1)->append(prompt).tapped[0], prefill.tapped[1]);
+  options.tap_layers = {2, 2};
+  EXPECT_THROW(LanguageModel::load(files.llm_path, options), Error);
+}
+
+// embed_tokens reads token_embd's rows from the file: the trainer's dequantized copy of the
+// table holds the same values.
+TEST(LanguageModel, EmbedTokensReturnsTheTokenEmbeddingRows) {
+  const auto files = test::tiny_backbone();
+  auto llm = tiny_llm();
+  const std::vector<int32_t> tokens = {0, 76286, 151645, 9707};
+  const auto rows = llm->embed_tokens(tokens);
+  ASSERT_EQ(rows.size(), tokens.size() * 256u);
+  const GgufFile file(files.llm_path);
+  const TensorInfo* table = file.find_tensor("token_embd.weight");
+  ASSERT_NE(table, nullptr);
+  std::vector<uint16_t> row(256);
+  for (size_t i = 0; i < tokens.size(); ++i) {
+    ASSERT_EQ(table->type, GGML_TYPE_F16);
+    file.read_tensor_bytes(*table, static_cast<uint64_t>(tokens[i]) * 512, 512, row.data());
+    for (size_t d = 0; d < 256; ++d)
+      ASSERT_EQ(rows[i * 256 + d], ggml_fp16_to_fp32(row[d])) << "token " << tokens[i];
+  }
+  EXPECT_THROW(llm->embed_tokens({-1}), Error);
+  EXPECT_THROW(llm->embed_tokens({200000}), Error);
 }
 
 // A 500-step episode keeps at most one 32-step window in context (~2k positions here):
@@ -119,7 +162,7 @@ TEST(LanguageModel, ActivationsStayFiniteOverAFullWindow) {
   const auto prefill = llm->append(prompt);
   EXPECT_GT(llm->position(), 1900);
   for (float v : llm->logits()) ASSERT_TRUE(std::isfinite(v));
-  for (float v : prefill.tapped) ASSERT_TRUE(std::isfinite(v));
+  for (float v : prefill.tapped.at(0)) ASSERT_TRUE(std::isfinite(v));
 }
 
 // The rows kept for verifying a draft are the rows of those positions, whatever the window:

@@ -47,7 +47,7 @@ TEST(TrainingGraph, MatchesLlamaCppLogitsAndHiddenStates) {
   LanguageModel::Options lm_options;
   lm_options.context = 512;
   lm_options.batch = 64;  // several decodes: later chunks attend to the KV cache
-  lm_options.tap_layer = layer;
+  lm_options.tap_layers = {layer};
   lm_options.exact_attention = true;
   RuntimeOptions runtime;
   runtime.threads = 1;
@@ -65,9 +65,9 @@ TEST(TrainingGraph, MatchesLlamaCppLogitsAndHiddenStates) {
   for (int p = 0; p < n; ++p)
     if (sequence.tokens[static_cast<size_t>(p)] == -1)
       hidden.insert(hidden.end(), ours.hidden.begin() + p * 64, ours.hidden.begin() + (p + 1) * 64);
-  ASSERT_EQ(hidden.size(), prefill.tapped.size());
+  ASSERT_EQ(hidden.size(), prefill.tapped.at(0).size());
   const double hidden_error =
-      max_relative_error(hidden.data(), prefill.tapped.data(), hidden.size());
+      max_relative_error(hidden.data(), prefill.tapped[0].data(), hidden.size());
   std::printf("max relative error vs llama.cpp: logits %.3g, hidden_states[%d] %.3g\n",
               logits_error, layer, hidden_error);
   EXPECT_LT(logits_error, 1e-5);

@@ -31,7 +31,11 @@ class LoggingLanguageModel final : public LanguageModel {
   int embedding_dim() const override { return m_->embedding_dim(); }
   int layer_count() const override { return m_->layer_count(); }
   int context_size() const override { return m_->context_size(); }
+  const std::vector<int>& tap_layers() const override { return m_->tap_layers(); }
   std::vector<int32_t> tokenize(const std::string& t) const override { return m_->tokenize(t); }
+  std::vector<float> embed_tokens(const std::vector<int32_t>& t) const override {
+    return m_->embed_tokens(t);
+  }
   std::string detokenize(const std::vector<int32_t>& t) const override { return m_->detokenize(t); }
   int position() const override { return m_->position(); }
   void truncate(int position) override {

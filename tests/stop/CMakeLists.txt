@@ -1,0 +1,1 @@
+edgevln_add_test(stop_tests head_test.cpp)
