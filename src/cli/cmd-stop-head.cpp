@@ -1,15 +1,22 @@
 // `edgevln stop-head collect|train|tune|replay|init`: the stop heads' life cycle
 // (docs/stop-heads.md).
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
 #include "cli/commands.h"
 #include "cli/model-options.h"
+#include "common/atomic-file.h"
 #include "common/sha256.h"
 #include "eval/evaluator.h"
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
+#include "eval/gzip-file.h"
+#include "eval/results.h"
 #include "stop/collector.h"
+#include "stop/head-file.h"
+#include "stop/head-trainer.h"
+#include "stop/rollout-replay.h"
 
 namespace edgevln::cli {
 
@@ -61,12 +68,237 @@ void add_collect_command(CLI::App* parent) {
   });
 }
 
+void add_train_command(CLI::App* parent) {
+  auto* cmd = parent->add_subcommand("train", "Train a stop head on collections of one backbone");
+  auto dirs = std::make_shared<std::vector<std::string>>();
+  auto o = std::make_shared<stop::HeadTrainOptions>();
+  auto kind = std::make_shared<std::string>();
+  auto loss = std::make_shared<std::string>("mse");
+  auto tap = std::make_shared<int>(0);
+  cmd->add_option("--collection", *dirs, "collection directory (repeat to join several)")->required();
+  cmd->add_option("--kind", *kind, stop::kKindNames)->required();
+  cmd->add_option("--tap-layer", *tap,
+                  "mlp-hidden, latte: the hidden state read (default: the deepest collected)");
+  cmd->add_option("--loss", *loss, "mse | asymmetric-mse")->capture_default_str();
+  cmd->add_option("--asymmetry", o->head.asymmetry, "asymmetric-mse: weight of a rank above its target")
+      ->capture_default_str();
+  cmd->add_option("--mlp-widths", o->head.mlp_widths, "MLP kinds: hidden layer widths")
+      ->delimiter(',')
+      ->capture_default_str();
+  cmd->add_option("--rollouts", o->rollouts,
+                  "successful: the backbone's solved episodes (the paper's recipe) | all")
+      ->capture_default_str();
+  cmd->add_option("--out", o->out_dir, "head.gguf, checkpoint.gguf, curve.jsonl (a rerun resumes)")
+      ->required();
+  cmd->add_option("--seed", o->seed, "split, initialisation and batch order")->capture_default_str();
+  cmd->add_option("--epochs", o->max_epochs, "most epochs")->capture_default_str();
+  cmd->add_option("--patience", o->patience, "epochs without a better validation loss before stopping")
+      ->capture_default_str();
+  cmd->add_option("--batch", o->batch_rows, "decisions per optimizer step")->capture_default_str();
+  cmd->add_option("--lr", o->optimizer.learning_rate, "AdamW learning rate")->capture_default_str();
+  cmd->add_option("--weight-decay", o->optimizer.weight_decay, "AdamW decoupled weight decay")
+      ->capture_default_str();
+  cmd->add_option("--val-fraction", o->val_fraction, "episodes held out for early stopping")
+      ->capture_default_str();
+  cmd->add_option("--test-fraction", o->test_fraction, "episodes held out for the test loss")
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "CPU threads")->capture_default_str();
+  cmd->callback([dirs, o, kind, loss, tap] {
+    const stop::Collection collection(*dirs);
+    const stop::HeadKind k = stop::parse_kind(*kind, "--kind");
+    const auto& taps = collection.meta().tap_layers;
+    const int layer = *tap > 0 ? *tap : (taps.empty() ? -1 : taps.back());
+    stop::HeadConfig head = stop::default_head_config(k, collection.meta().llm_width,
+                                                      collection.meta().tower_width, layer);
+    head.mlp_widths = o->head.mlp_widths;
+    head.asymmetry = o->head.asymmetry;
+    head.loss = stop::parse_loss(*loss, "--loss");
+    o->head = head;
+    const stop::HeadTrainReport r = stop::train_stop_head(collection, *o);
+    std::printf("%s: %s trained on %zu episodes (%zu decisions, %.1f %% with a target above 0); "
+                "best epoch %d of %d, validation loss %.5f (%zu episodes), test loss %.5f (%zu "
+                "episodes)\n",
+                r.head_path.c_str(), kind->c_str(), r.train_episodes, r.train_decisions,
+                100 * r.positive_fraction, r.best_epoch, r.epochs, r.best_val_loss, r.val_episodes,
+                r.test_loss, r.test_episodes);
+  });
+}
+
+void print_score(const stop::TriggerScore& s, const char* mark) {
+  std::printf("%s threshold %.2f  margin %.2f  min_steps %d   SR %6.2f  OSR %6.2f  SPL %6.2f  NE "
+              "%5.2f  fired %d  corrected %d  broken %d\n",
+              mark, static_cast<double>(s.trigger.threshold), static_cast<double>(s.trigger.margin),
+              s.trigger.min_steps, 100 * s.summary.success, 100 * s.summary.oracle_success,
+              100 * s.summary.spl, s.summary.ne, s.fired, s.corrected, s.broken);
+}
+
+void add_tune_command(CLI::App* parent) {
+  auto* cmd = parent->add_subcommand(
+      "tune", "Choose the trigger by a grid search on a split's collection and write it into the head");
+  auto head_path = std::make_shared<std::string>();
+  auto dirs = std::make_shared<std::vector<std::string>>();
+  auto grid = std::make_shared<stop::TriggerGrid>();
+  auto out = std::make_shared<std::string>();
+  auto table = std::make_shared<std::string>();
+  auto report_only = std::make_shared<bool>(false);
+  cmd->add_option("--head", *head_path, "stop-head GGUF")->required();
+  cmd->add_option("--collection", *dirs,
+                  "the backbone's own rollouts on the tuning split (not the one you report)")
+      ->required();
+  cmd->add_option("--thresholds", grid->thresholds, "threshold grid")->delimiter(',')->capture_default_str();
+  cmd->add_option("--margins", grid->margins, "margin grid")->delimiter(',')->capture_default_str();
+  cmd->add_option("--min-steps", grid->min_steps, "min_steps grid")->delimiter(',')->capture_default_str();
+  cmd->add_option("--out", *out, "write the tuned head here (default: over --head)");
+  cmd->add_option("--table", *table, "write every grid cell's figures here (CSV)");
+  cmd->add_flag("--report-only", *report_only,
+                "write no head: e.g. the upper bound of tuning on the reported split itself");
+  cmd->callback([head_path, dirs, grid, out, table, report_only] {
+    const auto head = StopHead::load(*head_path);
+    const stop::Collection collection(*dirs);
+    stop::require_same_backbone(*head, collection);
+    const auto ranks = stop::rank_episodes(*head, collection);
+    const auto scores = stop::score_triggers(collection, ranks, *grid);
+    const stop::TriggerScore& best = stop::best_trigger(scores);
+    int successes = 0;
+    for (const auto& e : collection.episodes()) successes += e.result.success;
+    std::printf("%s on %s: %zu episodes, SR without the head %.2f %%\n", head_path->c_str(),
+                collection.where().c_str(), collection.episodes().size(),
+                100.0 * successes / static_cast<double>(std::max<size_t>(1, collection.episodes().size())));
+    for (const auto& s : scores) print_score(s, &s == &best ? "*" : " ");
+    if (!table->empty()) {
+      std::string csv = "threshold,margin,min_steps,sr,osr,spl,ne,fired,corrected,broken\n";
+      char line[256];
+      for (const auto& s : scores) {
+        std::snprintf(line, sizeof(line), "%.3f,%.3f,%d,%.4f,%.4f,%.4f,%.4f,%d,%d,%d\n",
+                      static_cast<double>(s.trigger.threshold), static_cast<double>(s.trigger.margin),
+                      s.trigger.min_steps, 100 * s.summary.success, 100 * s.summary.oracle_success,
+                      100 * s.summary.spl, s.summary.ne, s.fired, s.corrected, s.broken);
+        csv += line;
+      }
+      write_file_atomic(*table, csv);
+    }
+    if (*report_only) {
+      std::printf("chosen (not written): threshold %.2f margin %.2f min_steps %d\n",
+                  static_cast<double>(best.trigger.threshold),
+                  static_cast<double>(best.trigger.margin), best.trigger.min_steps);
+      return;
+    }
+    stop::HeadFile file = stop::read_head_file(*head_path);
+    file.config.trigger = best.trigger;
+    char tuning[512];
+    std::snprintf(tuning, sizeof(tuning), "tuned on %s (%zu episodes): SR %.2f %%, OSR %.2f %%",
+                  collection.where().c_str(), collection.episodes().size(),
+                  100 * best.summary.success, 100 * best.summary.oracle_success);
+    file.config.trigger_tuning = tuning;
+    const std::string target = out->empty() ? *head_path : *out;
+    stop::write_head_file(target, file);
+    std::printf("wrote %s: trigger threshold %.2f margin %.2f min_steps %d\n", target.c_str(),
+                static_cast<double>(best.trigger.threshold),
+                static_cast<double>(best.trigger.margin), best.trigger.min_steps);
+  });
+}
+
+void add_replay_command(CLI::App* parent) {
+  auto* cmd = parent->add_subcommand(
+      "replay", "Results of a stop head on a split, exactly, from the backbone's own rollouts");
+  auto head_path = std::make_shared<std::string>();
+  auto dirs = std::make_shared<std::vector<std::string>>();
+  auto out = std::make_shared<std::string>();
+  auto threshold = std::make_shared<float>(std::nanf(""));
+  auto margin = std::make_shared<float>(std::nanf(""));
+  auto min_steps = std::make_shared<int>(-1);
+  cmd->add_option("--head", *head_path, "stop-head GGUF (none: the backbone's own results)");
+  cmd->add_option("--collection", *dirs, "the backbone's own rollouts on the split")->required();
+  cmd->add_option("--out", *out, "results.jsonl and summary.json, as `eval` writes them")->required();
+  cmd->add_option("--stop-threshold", *threshold, "trigger threshold (default: the head file's)");
+  cmd->add_option("--stop-margin", *margin, "trigger margin (default: the head file's)");
+  cmd->add_option("--stop-min-steps", *min_steps, "trigger min_steps (default: the head file's)");
+  cmd->callback([head_path, dirs, out, threshold, margin, min_steps] {
+    const stop::Collection collection(*dirs);
+    std::unique_ptr<StopHead> head;
+    std::vector<std::vector<float>> ranks;
+    StopTrigger trigger;
+    if (!head_path->empty()) {
+      head = StopHead::load(*head_path);
+      stop::require_same_backbone(*head, collection);
+      ranks = stop::rank_episodes(*head, collection);
+      trigger = head->trigger();
+      if (!std::isnan(*threshold)) trigger.threshold = *threshold;
+      if (!std::isnan(*margin)) trigger.margin = *margin;
+      if (*min_steps >= 0) trigger.min_steps = *min_steps;
+    }
+    const std::string agent = head ? "driver+" + head->kind() : "driver";
+    std::vector<eval::EpisodeResult> results;
+    int fired = 0;
+    for (size_t i = 0; i < collection.episodes().size(); ++i) {
+      const int at = head ? stop::first_firing(ranks[i], trigger) : -1;
+      fired += at >= 0;
+      results.push_back(stop::replay_episode(collection.episodes()[i], at, agent));
+    }
+    make_directories(*out);
+    std::string lines;
+    for (const auto& r : results) lines += eval::result_to_json_line(r) + "\n";
+    write_file_atomic(*out + "/results.jsonl", lines);
+    const eval::EvalSummary summary = eval::summarize(results, static_cast<int>(results.size()));
+    eval::write_maybe_gzip(*out + "/summary.json", eval::summary_to_json(summary) + "\n");
+    eval::print_summary_table(stdout, summary);
+    if (head)
+      std::printf("stop head %s (threshold %.2f margin %.2f min_steps %d) ended %d of %zu episodes\n",
+                  head->path().c_str(), static_cast<double>(trigger.threshold),
+                  static_cast<double>(trigger.margin), trigger.min_steps, fired, results.size());
+  });
+}
+
+void add_init_command(CLI::App* parent) {
+  auto* cmd = parent->add_subcommand(
+      "init", "A stop head with seeded initial weights for a backbone's widths (sizes, cost benches)");
+  auto kind = std::make_shared<std::string>();
+  auto model = std::make_shared<std::string>();
+  auto vision = std::make_shared<std::string>();
+  auto shape = std::make_shared<std::string>();
+  auto tap = std::make_shared<int>(0);
+  auto seed = std::make_shared<uint64_t>(0);
+  auto out = std::make_shared<std::string>();
+  cmd->add_option("--kind", *kind, stop::kKindNames)->required();
+  cmd->add_option("--model", *model, "LLM GGUF whose widths the head reads");
+  cmd->add_option("--vision", *vision, "vision GGUF");
+  cmd->add_option("--shape", *shape, "streamvln-8b: the 8B widths without files");
+  cmd->add_option("--tap-layer", *tap, "hidden state read (default: the paper's 24 of 28, scaled)");
+  cmd->add_option("--seed", *seed, "initial weights")->capture_default_str();
+  cmd->add_option("--out", *out, "stop-head GGUF")->required();
+  cmd->callback([kind, model, vision, shape, tap, seed, out] {
+    int llm_width = 0, layers = 0, tower = 0;
+    if (*shape == "streamvln-8b") {
+      llm_width = 3584;
+      layers = 28;
+      tower = 1152;
+    } else if (!shape->empty()) {
+      throw Error("--shape: found '" + *shape + "', expected streamvln-8b");
+    } else {
+      if (model->empty() || vision->empty()) throw Error("--model and --vision (or --shape) are required");
+      const LlmConfig l = read_llm_config(GgufFile(*model));
+      llm_width = static_cast<int>(l.n_embd);
+      layers = static_cast<int>(l.n_layer);
+      tower = static_cast<int>(read_vision_config(GgufFile(*vision)).width);
+    }
+    const int layer = *tap > 0 ? *tap : stop::default_tap_layers(layers).back();
+    stop::HeadConfig c = stop::default_head_config(stop::parse_kind(*kind, "--kind"), llm_width, tower, layer);
+    c.training = "{\"init\": {\"seed\": " + std::to_string(*seed) + "}}";
+    stop::write_head_file(*out, {c, stop::initial_weights(c, *seed)});
+    std::fputs(stop::describe_head_file(*out).c_str(), stdout);
+  });
+}
+
 }  // namespace
 
 void add_stop_head_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("stop-head", "Stop heads (LATTE and the paper's other candidates)");
   cmd->require_subcommand(1);
   add_collect_command(cmd);
+  add_train_command(cmd);
+  add_tune_command(cmd);
+  add_replay_command(cmd);
+  add_init_command(cmd);
 }
 
 }  // namespace edgevln::cli

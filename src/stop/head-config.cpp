@@ -124,6 +124,26 @@ void validate_head_config(const HeadConfig& c, const std::string& where) {
   require(t.min_steps >= 0, where, "trigger.min_steps", str(t.min_steps), ">= 0");
 }
 
+void check_head_fits(const HeadConfig& c, const std::string& where, int llm_width, int llm_layers,
+                     int tower_width) {
+  const auto mismatch = [&](const char* field, int found, const std::string& expected) {
+    throw Error(where + ": edgevln.stop_head." + field + ": found " + std::to_string(found) +
+                ", expected " + expected);
+  };
+  if (c.reads_hidden() && c.hidden_width != llm_width)
+    mismatch("hidden_width", c.hidden_width, std::to_string(llm_width) + " (the LLM's embedding_length)");
+  if (c.reads_hidden() && c.tap_layer > llm_layers - 1)
+    mismatch("tap_layer", c.tap_layer,
+             "1.." + std::to_string(llm_layers - 1) + " (the LLM has " + std::to_string(llm_layers) +
+                 " layers)");
+  if (c.reads_vision() && c.vision_width != tower_width)
+    mismatch("vision_width", c.vision_width,
+             std::to_string(tower_width) + " (the vision tower's embedding_length)");
+  if (c.reads_instruction() && c.instruction_width != llm_width)
+    mismatch("instruction_width", c.instruction_width,
+             std::to_string(llm_width) + " (the LLM's embedding_length)");
+}
+
 std::vector<InputGroup> input_groups(const HeadConfig& c) {
   std::vector<InputGroup> groups;
   if (c.reads_hidden()) groups.push_back(InputGroup::Hidden);

@@ -68,6 +68,11 @@ HeadConfig default_head_config(HeadKind kind, int llm_width, int tower_width, in
 // Throws naming `where` and the field for any value the code cannot run.
 void validate_head_config(const HeadConfig& config, const std::string& where);
 
+// Throws "where: edgevln.stop_head.<field>: found X, expected Y" when the head cannot read a
+// backbone of these widths (the tap layer must be one of the LLM's 1..layers-1).
+void check_head_fits(const HeadConfig& config, const std::string& where, int llm_width,
+                     int llm_layers, int tower_width);
+
 // The input feature groups a head normalises, each with a mean and a scale (1 / std) tensor.
 enum class InputGroup { Hidden, Vision, Instruction };
 std::vector<InputGroup> input_groups(const HeadConfig& config);
