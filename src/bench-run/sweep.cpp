@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 
+#include "stop/head-config.h"
+
 namespace edgevln::bench {
 
 namespace {
@@ -48,9 +50,23 @@ void require_distinct(const std::vector<T>& values, const std::string& axis) {
 
 }  // namespace
 
+bool is_stop_head_kind(const std::string& h) {
+  try {
+    stop::parse_kind(h, "--stop-head");
+    return true;
+  } catch (const Error&) {
+    return false;
+  }
+}
+
+std::string stop_head_label(const std::string& h) {
+  if (h == "off" || is_stop_head_kind(h)) return h;
+  return std::filesystem::path(h).stem().string();
+}
+
 std::string configuration_label(const Configuration& config) {
   return config.backbone.label + " " + config.strategy + " gpu" +
-         std::to_string(config.gpu_layers) + " stop-" + config.stop_head;
+         std::to_string(config.gpu_layers) + " stop-" + stop_head_label(config.stop_head);
 }
 
 std::vector<Backbone> pair_backbones(const std::vector<std::string>& models,
@@ -119,9 +135,9 @@ std::vector<Configuration> expand_sweep(SweepAxes axes) {
   }
   require_distinct(axes.gpu_layers, "--gpu-layers");
   for (const auto& h : axes.stop_heads)
-    if (h != "off")
-      throw Error("--stop-head: '" + h +
-                  "' is not available: no stop head exists yet, so the axis only accepts 'off'");
+    if (h != "off" && !is_stop_head_kind(h) && !std::filesystem::is_regular_file(h))
+      throw Error("--stop-head: '" + h + "' is neither off, a kind (" + stop::kKindNames +
+                  ") nor a stop-head file");
   require_distinct(axes.stop_heads, "--stop-head");
 
   std::vector<Configuration> configs;

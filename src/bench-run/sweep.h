@@ -16,8 +16,14 @@ struct Configuration {
   Backbone backbone;
   std::string strategy = "fast";  // fast | faithful (DriverOptions::Strategy)
   int gpu_layers = 0;             // RuntimeOptions::gpu_layers
-  std::string stop_head = "off";  // no stop head exists yet: "off" only
+  // "off", a stop-head kind (a seeded head of that kind at the backbone's widths: its cost,
+  // not its decisions) or a stop-head GGUF.
+  std::string stop_head = "off";
 };
+
+// "off" | the kind | the head file's name without its folder and ".gguf".
+std::string stop_head_label(const std::string& stop_head);
+bool is_stop_head_kind(const std::string& stop_head);
 
 // "tiny-q8_0 fast gpu0 stop-off"
 std::string configuration_label(const Configuration& config);
@@ -40,7 +46,7 @@ struct SweepAxes {
 
 // Every combination, backbones outermost. Throws edgevln::Error naming the axis and value
 // when one is invalid (missing file, unknown strategy, negative or unsupported GPU layers,
-// a stop head other than "off", a value or backbone given twice).
+// a stop head that is neither "off", a kind nor a file, a value or backbone given twice).
 std::vector<Configuration> expand_sweep(SweepAxes axes);
 
 }  // namespace edgevln::bench

@@ -15,6 +15,10 @@
 #include "cli/model-options.h"
 #include "common/atomic-file.h"
 #include "eval/frame-directory.h"
+#include "model/backbone-format.h"
+#include "model/gguf-file.h"
+#include "stop/collector.h"
+#include "stop/head-file.h"
 #include "telemetry/gpu-memory.h"
 
 namespace edgevln::cli {
@@ -75,6 +79,18 @@ class RunsFolder {
   std::string file(size_t config, int repeat) const {
     return path_ + "/config" + std::to_string(config + 1) + "-repeat" + std::to_string(repeat) +
            ".json";
+  }
+  // A head of `kind` with seeded weights at the backbone's widths (made once per backbone).
+  std::string seeded_head(const std::string& kind, const bench::Backbone& backbone) const {
+    const std::string path = path_ + "/stop-head-" + kind + "-" + backbone.label + ".gguf";
+    if (std::filesystem::exists(path)) return path;
+    const LlmConfig llm = read_llm_config(GgufFile(backbone.llm));
+    const int tower = static_cast<int>(read_vision_config(GgufFile(backbone.vision)).width);
+    const stop::HeadConfig c = stop::default_head_config(
+        stop::parse_kind(kind, "--stop-head"), static_cast<int>(llm.n_embd), tower,
+        stop::default_head_tap_layer(static_cast<int>(llm.n_layer)));
+    stop::write_head_file(path, {c, stop::initial_weights(c, 0)});
+    return path;
   }
 
  private:
@@ -141,7 +157,8 @@ void add_bench_command(CLI::App& app) {
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--stop-head", axes->stop_heads,
-                  "stop head: only 'off' (no stop head exists yet)")
+                  std::string("stop heads: off, a kind (") + stop::kKindNames +
+                      ": seeded weights at the backbone's widths, for its cost) or a head GGUF")
       ->delimiter(',')
       ->capture_default_str();
   add_replay_options(cmd, *replay);
@@ -205,6 +222,12 @@ void add_bench_command(CLI::App& app) {
                                           std::to_string(config.gpu_layers),
                                           "--result",
                                           runs.file(c, r)};
+        if (config.stop_head != "off") {
+          words.push_back("--stop-head");
+          words.push_back(bench::is_stop_head_kind(config.stop_head)
+                              ? runs.seeded_head(config.stop_head, config.backbone)
+                              : config.stop_head);
+        }
         for (const auto& w : replay_words(*replay)) words.push_back(w);
         for (const auto& w : forwarded) words.push_back(w);
         const int status = bench::run_self(words);

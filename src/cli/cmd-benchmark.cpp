@@ -1,6 +1,8 @@
 // The closed-loop benchmark commands: episodes, eval, merge, compare, record.
 #include <edgevln/edgevln.h>
 
+#include <cstdio>
+
 #include "cli/commands.h"
 #include "cli/model-options.h"
 #include "eval/baseline-agents.h"
@@ -59,6 +61,11 @@ void add_benchmark_commands(CLI::App& app) {
       return;
     }
     auto backbone = load_backbone(*model);
+    options->agent_config = backbone_record(*model, backbone);
+    if (backbone.stop_head) options->agent_name = "driver+" + backbone.stop_head->kind();
+    std::fprintf(stderr, "decoding: %s\nstop head: %s\n",
+                 decoding_summary(backbone.driver->options()).c_str(),
+                 stop_head_summary(backbone.stop_head.get(), backbone.driver->options()).c_str());
     g_exit_status = eval::run_eval_command(*options, eval::driver_agent_factory(*backbone.driver));
   });
 

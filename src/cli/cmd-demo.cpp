@@ -26,7 +26,11 @@ struct DemoArgs {
   int episodes = 30;
   bool full = false;
   int threads = 0;
+  bool no_stop_head = false;
 };
+
+// The stop head shipped beside the backbone (data/README.md).
+constexpr const char* kShippedStopHead = "latte.gguf";
 
 void print_latency(const telemetry::LatencySummary& s) {
   using telemetry::Phase;
@@ -34,11 +38,12 @@ void print_latency(const telemetry::LatencySummary& s) {
   const auto& a = s.all;
   std::printf(
       "latency per step (mean over %zu steps, ms): total %.2f | vision %.2f  prefill %.2f  decode "
-      "%.2f  prune %.2f\n",
+      "%.2f  prune %.2f  stop head %.3f\n",
       a.steps, ms(a.total), ms(a.phases[static_cast<size_t>(Phase::kVision)]),
       ms(a.phases[static_cast<size_t>(Phase::kPrefill)]),
       ms(a.phases[static_cast<size_t>(Phase::kDecode)]),
-      ms(a.phases[static_cast<size_t>(Phase::kPrune)]));
+      ms(a.phases[static_cast<size_t>(Phase::kPrune)]),
+      ms(a.phases[static_cast<size_t>(Phase::kStopHead)]));
   std::printf("per model call (%zu calls, ms): mean %.2f, p90 %.2f; window starts: mean %.2f\n",
               s.generation.steps, ms(s.generation.total), s.generation.total.p90 * 1e3,
               ms(s.window_boundary.total));
@@ -58,6 +63,8 @@ void add_demo_command(CLI::App& app) {
   cmd->add_option("--out", a->out, "episodes, results and maps go here (a rerun resumes)")
       ->capture_default_str();
   cmd->add_option("--threads", a->threads, "CPU threads (0 = all)");
+  cmd->add_flag("--no-stop-head", a->no_stop_head,
+                std::string("run without the shipped stop head (") + kShippedStopHead + ")");
   cmd->callback([a] {
     namespace fs = std::filesystem;
     fs::create_directories(a->out);
@@ -76,20 +83,25 @@ void add_demo_command(CLI::App& app) {
     model.model = (fs::path(a->model_dir) / "llm.gguf").string();
     model.vision = (fs::path(a->model_dir) / "vision.gguf").string();
     model.threads = a->threads;
+    const fs::path head = fs::path(a->model_dir) / kShippedStopHead;
+    if (!a->no_stop_head && fs::exists(head)) model.stop_head = head.string();
     const TrainedDecoding trained = read_trained_decoding(GgufFile(model.model));
     if (!trained.constrain_to_actions && !trained.min_chunk_actions && !trained.max_chunk_actions)
       model.driver = train::reference_driver_options();
     const LoadedBackbone backbone = load_backbone(model);
     Driver& driver = *backbone.driver;
-    std::printf("model: %s + %s\ndecoding: %s\n", model.model.c_str(), model.vision.c_str(),
-                decoding_summary(driver.options()).c_str());
+    std::printf("model: %s + %s\ndecoding: %s\nstop head: %s\n", model.model.c_str(),
+                model.vision.c_str(), decoding_summary(driver.options()).c_str(),
+                stop_head_summary(backbone.stop_head.get(), driver.options()).c_str());
     std::fflush(stdout);
 
     o.agent_name = "driver";
     o.limit = a->full ? 0 : a->episodes;
     o.out_dir = (fs::path(a->out) /
-                 (a->full ? "val_unseen-full" : "val_unseen-first-" + std::to_string(a->episodes)))
+                 ((a->full ? "val_unseen-full" : "val_unseen-first-" + std::to_string(a->episodes)) +
+                  (backbone.stop_head ? "" : "-no-stop-head")))
                     .string();
+    o.agent_config = backbone_record(model, backbone);
     o.write_maps = true;
     o.camera = train::reference_camera();
     telemetry::PhaseAggregator latency;

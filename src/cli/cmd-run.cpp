@@ -28,8 +28,9 @@ void add_run_command(CLI::App& app) {
     const std::string text = instruction->empty() ? directory.instruction() : *instruction;
     if (text.empty()) throw Error(*frames + ": meta.json has no instruction: pass --instruction");
     auto backbone = load_backbone(*args);
-    std::fprintf(stderr, "answer decoding: %s\n",
-                 decoding_summary(backbone.driver->options()).c_str());
+    std::fprintf(stderr, "answer decoding: %s\nstop head: %s\n",
+                 decoding_summary(backbone.driver->options()).c_str(),
+                 stop_head_summary(backbone.stop_head.get(), backbone.driver->options()).c_str());
     backbone.driver->reset(text);
     std::string lines;
     double total_ms = 0;
@@ -45,6 +46,9 @@ void add_run_command(CLI::App& app) {
         std::fprintf(stderr, "%sstep %zu/%zu  %s%s", isatty(fileno(stderr)) ? "\r" : "", i + 1,
                      directory.size(), action_name(step.action),
                      isatty(fileno(stderr)) ? "" : "\n");
+      if (step.stop_head_fired)
+        std::fprintf(stderr, "\nthe stop head's trigger fired at step %d (rank %.3f)", step.step,
+                     static_cast<double>(step.stop_rank));
       if (step.action == Action::Stop) break;
     }
     std::fprintf(stderr, "\n");

@@ -281,7 +281,7 @@ void add_init_command(CLI::App* parent) {
       layers = static_cast<int>(l.n_layer);
       tower = static_cast<int>(read_vision_config(GgufFile(*vision)).width);
     }
-    const int layer = *tap > 0 ? *tap : stop::default_tap_layers(layers).back();
+    const int layer = *tap > 0 ? *tap : stop::default_head_tap_layer(layers);
     stop::HeadConfig c = stop::default_head_config(stop::parse_kind(*kind, "--kind"), llm_width, tower, layer);
     c.training = "{\"init\": {\"seed\": " + std::to_string(*seed) + "}}";
     stop::write_head_file(*out, {c, stop::initial_weights(c, *seed)});

@@ -191,6 +191,15 @@ LoadedBackbone load_models(const ModelArgs& a) {
   return b;
 }
 
+nlohmann::json backbone_record(const ModelArgs& a, const LoadedBackbone& b) {
+  nlohmann::json record = {{"model", a.model},
+                           {"vision", a.vision},
+                           {"strategy", a.strategy},
+                           {"decoding", decoding_summary(b.driver->options())},
+                           {"stop_head", stop_head_summary(b.stop_head.get(), b.driver->options())}};
+  return record;
+}
+
 LoadedBackbone load_backbone(const ModelArgs& a) {
   const DriverOptions options = driver_options(a);
   LoadedBackbone b = load_models(a);

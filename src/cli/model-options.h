@@ -7,6 +7,7 @@
 #include "sim/camera.h"
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 #include <limits>
 #include <memory>
 #include <string>
@@ -67,5 +68,7 @@ std::string decoding_summary(const DriverOptions& options);
 std::string stop_head_summary(const StopHead* head, const DriverOptions& options);
 // Both models and a driver on them.
 LoadedBackbone load_backbone(const ModelArgs& args);
+// The files, decoding and stop head a closed-loop run used, for its run record.
+nlohmann::json backbone_record(const ModelArgs& args, const LoadedBackbone& backbone);
 
 }  // namespace edgevln::cli

@@ -20,7 +20,7 @@ namespace {
 using nlohmann::json;
 
 json run_record(const EvalOptions& o, int expected) {
-  return {
+  json record = {
       {"episodes", o.episodes_path},
       {"agent", o.agent_name},
       {"shard", std::to_string(o.shard_index) + "/" + std::to_string(o.shard_count)},
@@ -31,6 +31,8 @@ json run_record(const EvalOptions& o, int expected) {
       {"camera",
        {{"width", o.camera.width}, {"height", o.camera.height}, {"hfov_deg", o.camera.hfov_deg}}},
       {"expected", expected}};
+  if (!o.agent_config.is_null()) record["agent_config"] = o.agent_config;
+  return record;
 }
 
 }  // namespace

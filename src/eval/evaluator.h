@@ -37,6 +37,9 @@ struct EvalOptions {
   uint64_t seed = 0;  // random agent
   sim::CameraConfig camera;
   bool progress = true;
+  // What else identifies the agent (the driver's files, stop head and trigger): part of the
+  // run record a resumed run must match. Null: nothing more.
+  nlohmann::json agent_config;
 };
 
 // "i/N" -> (i, N), 0 <= i < N; throws Error otherwise.

@@ -328,6 +328,13 @@ int run_compare_command(const std::string& a, const std::string& b) {
   };
   list("solved by A only", r.only_a);
   list("solved by B only", r.only_b);
+  // A run with a stop head ("driver+<kind>") against the same backbone without one.
+  const auto with_head = [](const std::string& agent) { return agent.rfind("driver+", 0) == 0; };
+  const bool a_head = with_head(r.summary_a.agent), b_head = with_head(r.summary_b.agent);
+  if (a_head != b_head)
+    std::printf("stop head (%s): corrected %zu episodes, broke %zu (p = %.3g)\n",
+                a_head ? "A" : "B", a_head ? r.only_a.size() : r.only_b.size(),
+                a_head ? r.only_b.size() : r.only_a.size(), r.mcnemar_p);
   return 0;
 }
 

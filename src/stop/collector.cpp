@@ -68,6 +68,7 @@ class CollectingAgent final : public eval::Agent {
 
 std::vector<int> default_tap_layers(int layers) {
   std::vector<int> taps;
+  if (layers < 2) return taps;
   for (int paper : {20, 24}) {
     int layer = static_cast<int>(std::lround(paper * layers / 28.0));
     layer = std::clamp(layer, 1, std::max(1, layers - 1));
@@ -77,6 +78,11 @@ std::vector<int> default_tap_layers(int layers) {
   }
   std::sort(taps.begin(), taps.end());
   return taps;
+}
+
+int default_head_tap_layer(int layers) {
+  const auto taps = default_tap_layers(layers);
+  return taps.empty() ? -1 : taps.back();
 }
 
 int run_collect(const CollectOptions& o, Driver& driver, const LanguageModel& llm,

@@ -33,5 +33,8 @@ int run_collect(const CollectOptions& options, Driver& driver, const LanguageMod
 // The tap layers a collection takes by default: the paper's 20 and 24 of 28, scaled to the
 // backbone's depth (distinct, within 1..layers-1).
 std::vector<int> default_tap_layers(int layers);
+// The deepest of them (the paper's 24): what a hidden-state head reads by default; -1 for a
+// backbone too shallow to tap.
+int default_head_tap_layer(int layers);
 
 }  // namespace edgevln::stop

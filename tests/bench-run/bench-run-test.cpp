@@ -50,8 +50,16 @@ TEST(Sweep, RejectsBadAxesByName) {
   axes.backbones = {make_backbone("f16")};
   auto bad = axes;
   bad.stop_heads = {"off", "on"};
-  EXPECT_NE(error_of([&] { expand_sweep(bad); }).find("--stop-head: 'on' is not available"),
+  EXPECT_NE(error_of([&] { expand_sweep(bad); })
+                .find("--stop-head: 'on' is neither off, a kind (mlp-vision"),
             std::string::npos);
+  bad.stop_heads = {"off", "latte", "latte"};
+  EXPECT_NE(error_of([&] { expand_sweep(bad); }).find("--stop-head: latte given twice"),
+            std::string::npos);
+  auto heads = axes;
+  heads.stop_heads = {"off", "latte", "mlp-film"};
+  EXPECT_EQ(expand_sweep(heads).size(), 3u);
+  EXPECT_EQ(configuration_label(expand_sweep(heads)[1]), "f16 fast gpu0 stop-latte");
   bad = axes;
   bad.strategies = {"slow"};
   EXPECT_NE(error_of([&] { expand_sweep(bad); }).find("expected fast or faithful, got 'slow'"),
@@ -140,14 +148,14 @@ TEST(StepRecord, KindsAndPhasesFromTheDriversTimings) {
 
   StepResult call;
   call.generated = call.window_start = true;
-  call.timings = {10, 20, 30, 1, 0.5, 70};
+  call.timings = {10, 20, 30, 1, 0.5, 2, 72};  // vision prefill decode prune tap stop_head total
   r = step_record(call);
   EXPECT_EQ(r.kind, telemetry::StepKind::kWindowBoundary);
   EXPECT_DOUBLE_EQ(r.phase(telemetry::Phase::kVision), 10e-3);
   EXPECT_DOUBLE_EQ(r.phase(telemetry::Phase::kPrefill), 20e-3);
   EXPECT_DOUBLE_EQ(r.phase(telemetry::Phase::kDecode), 30e-3);
   EXPECT_DOUBLE_EQ(r.phase(telemetry::Phase::kBuffered), 0);
-  EXPECT_DOUBLE_EQ(r.phase(telemetry::Phase::kStopHead), 0);
+  EXPECT_DOUBLE_EQ(r.phase(telemetry::Phase::kStopHead), 2e-3);
   EXPECT_NEAR(r.untimed_seconds(), 9e-3, 1e-12);
   call.window_start = false;
   EXPECT_EQ(step_record(call).kind, telemetry::StepKind::kGeneration);

@@ -353,7 +353,7 @@ TEST(Cli, BenchRejectsBadInputClearly) {
   expect_clean_failure(run("bench" + model + " --frames " + dir + "/nowhere"),
                        dir + "/nowhere: not a frame directory");
   expect_clean_failure(run("bench" + model + " --stop-head off,on"),
-                       "--stop-head: 'on' is not available: no stop head exists yet");
+                       "--stop-head: 'on' is neither off, a kind");
   expect_clean_failure(run("bench" + model + " --strategy fast,slow"),
                        "--strategy: expected fast or faithful, got 'slow'");
   expect_clean_failure(run("bench --model " + dir + "/absent.gguf --vision " + files.vision_path),
