@@ -104,15 +104,16 @@ void add_train_command(CLI::App* parent) {
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "CPU threads")->capture_default_str();
   cmd->callback([dirs, o, kind, loss, tap] {
-    const stop::Collection collection(*dirs);
     const stop::HeadKind k = stop::parse_kind(*kind, "--kind");
+    const stop::Loss chosen_loss = stop::parse_loss(*loss, "--loss");
+    const stop::Collection collection(*dirs);
     const auto& taps = collection.meta().tap_layers;
     const int layer = *tap > 0 ? *tap : (taps.empty() ? -1 : taps.back());
     stop::HeadConfig head = stop::default_head_config(k, collection.meta().llm_width,
                                                       collection.meta().tower_width, layer);
     head.mlp_widths = o->head.mlp_widths;
     head.asymmetry = o->head.asymmetry;
-    head.loss = stop::parse_loss(*loss, "--loss");
+    head.loss = chosen_loss;
     o->head = head;
     const stop::HeadTrainReport r = stop::train_stop_head(collection, *o);
     std::printf("%s: %s trained on %zu episodes (%zu decisions, %.1f %% with a target above 0); "

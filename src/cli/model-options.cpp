@@ -5,6 +5,8 @@
 #include <cstdio>
 
 #include "model/backbone-format.h"
+#include "model/gguf-file.h"
+#include "stop/head-file.h"
 
 namespace edgevln::cli {
 
@@ -172,6 +174,11 @@ LoadedBackbone load_models(const ModelArgs& a) {
   std::vector<int> taps = a.tap_layers;
   if (!a.stop_head.empty()) {
     b.stop_head = StopHead::load(a.stop_head);
+    // Before the LLM is asked to tap the head's layer: the head's widths against the files.
+    const LlmConfig llm = read_llm_config(GgufFile(a.model));
+    stop::check_head_fits(stop::read_head_file(a.stop_head).config, a.stop_head,
+                          static_cast<int>(llm.n_embd), static_cast<int>(llm.n_layer),
+                          static_cast<int>(read_vision_config(GgufFile(a.vision)).width));
     const int layer = b.stop_head->tap_layer();
     if (layer >= 1 && std::find(taps.begin(), taps.end(), layer) == taps.end())
       taps.push_back(layer);

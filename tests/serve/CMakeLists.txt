@@ -3,6 +3,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SERVE_TEST_STB REQUIRED IMPORTED_TARGET stb)
 
 edgevln_add_test(serve_tests streamvln_route_test.cpp native_api_test.cpp robustness_test.cpp
+                 stop_head_route_test.cpp
                  LABELS serve)
 target_link_libraries(serve_tests PRIVATE nlohmann_json::nlohmann_json PkgConfig::SERVE_TEST_STB)
 

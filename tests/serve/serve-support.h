@@ -22,10 +22,11 @@ struct TinyModels {
   std::unique_ptr<LanguageModel> llm;
 };
 
-inline TinyModels load_tiny_models() {
+inline TinyModels load_tiny_models(const std::vector<int>& tap_layers = {}) {
   const auto files = tiny_backbone();
   LanguageModel::Options options;
   options.context = 4096;
+  options.tap_layers = tap_layers;
   return TinyModels{VisionEncoder::load(files.vision_path),
                     LanguageModel::load(files.llm_path, options)};
 }
@@ -61,12 +62,14 @@ inline serve::ServerOptions test_server_options() {
   return options;
 }
 
-// A server running on its own thread for the lifetime of the object.
+// A server running on its own thread for the lifetime of the object, on the shared tiny pair
+// unless given other models (and a stop head).
 class TestServer {
  public:
   explicit TestServer(const serve::ServerOptions& options = test_server_options(),
-                      const DriverOptions& driver = test_driver_options())
-      : server_(*tiny_models().vision, *tiny_models().llm, driver, options),
+                      const DriverOptions& driver = test_driver_options(),
+                      TinyModels& models = tiny_models(), const StopHead* stop_head = nullptr)
+      : server_(*models.vision, *models.llm, driver, options, stop_head),
         port_(server_.bind()),
         thread_([this] { server_.run(); }) {}
   ~TestServer() {
