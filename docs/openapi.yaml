@@ -105,7 +105,10 @@ components:
         stop_rank:
           type: number
           nullable: true
-          description: the stop head's rank in [0, 1]; null while no stop head exists (always, for now)
+          description: the stop head's rank in [0, 1] at a model call (serve --stop-head); null without a head or a model call
+        stop_head_fired:
+          type: boolean
+          description: present with stop_rank; the head's trigger fired, so action is 0 (STOP)
         ms:
           type: object
           properties:
@@ -114,6 +117,7 @@ components:
             decode: {type: number}
             prune: {type: number}
             tap: {type: number}
+            stop_head: {type: number}
             total: {type: number}
   responses:
     BadRequest: {description: bad input, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}

@@ -323,7 +323,7 @@ struct Collection::Mapping {
 
 Collection::Collection(const std::vector<std::string>& dirs) {
   if (dirs.empty()) throw Error("stop-head: expected at least one collection directory");
-  std::set<int64_t> seen;
+  std::set<std::pair<std::string, int64_t>> seen;  // (source, episode id)
   for (const std::string& dir : dirs) {
     where_ += (where_.empty() ? "" : ", ") + dir;
     for (const std::string& suffix : collection_shards(dir)) {
@@ -345,7 +345,7 @@ Collection::Collection(const std::vector<std::string>& dirs) {
         };
         differ("backbone.llm_sha256", m.llm_sha256, meta_.llm_sha256);
         differ("backbone.vision_sha256", m.vision_sha256, meta_.vision_sha256);
-        differ("source", m.source, meta_.source);
+        if (m.source != meta_.source) meta_.source = "mixed";  // training may join sources
         differ("tap_layers", json(m.tap_layers).dump(), json(meta_.tap_layers).dump());
         differ("backbone widths", std::to_string(m.llm_width) + "/" + std::to_string(m.tower_width),
                std::to_string(meta_.llm_width) + "/" + std::to_string(meta_.tower_width));
@@ -370,9 +370,9 @@ Collection::Collection(const std::vector<std::string>& dirs) {
         mapping->bytes = floats * sizeof(float);
       }
       for (auto& e : eps) {
-        if (!seen.insert(e.episode_id).second)
+        if (!seen.insert({m.source, e.episode_id}).second)
           throw Error(epath + ": episode " + std::to_string(e.episode_id) +
-                      " also appears in another shard");
+                      " also appears in another shard of the same source");
         shard_of_.push_back(maps_.size());
         episodes_.push_back(std::move(e));
       }

@@ -77,7 +77,8 @@ class CollectionWriter {
 };
 
 // Every shard of one or more collection directories, the features memory-mapped. All shards
-// must come from the same backbone, taps and source; an episode id may appear once.
+// must come from the same backbone and taps; an episode id may appear once per source. Shards of both
+// sources make meta().source "mixed" (training may join them; a replay needs "own").
 class Collection {
  public:
   explicit Collection(const std::vector<std::string>& dirs);

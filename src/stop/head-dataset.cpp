@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 
 #include "common/splitmix64.h"
 #include "stop/goal-label.h"
@@ -129,18 +130,24 @@ EpisodeSplit split_episodes(std::vector<HeadEpisode> episodes, uint64_t seed, do
                             double test_fraction) {
   if (!(val_fraction >= 0 && test_fraction >= 0 && val_fraction + test_fraction < 1))
     throw Error("stop-head train: validation and test fractions must be >= 0 and sum below 1");
-  std::sort(episodes.begin(), episodes.end(),
-            [](const HeadEpisode& a, const HeadEpisode& b) { return a.episode_id < b.episode_id; });
+  // By episode id: an episode collected from both sources lands in one part.
+  std::vector<int64_t> ids;
+  for (const auto& e : episodes) ids.push_back(e.episode_id);
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
   uint64_t state = seed ^ 0x5EED5EED5EED5EEDull;
-  for (size_t i = episodes.size(); i > 1; --i)
-    std::swap(episodes[i - 1], episodes[splitmix64(&state) % i]);
-  const auto n = episodes.size();
+  for (size_t i = ids.size(); i > 1; --i) std::swap(ids[i - 1], ids[splitmix64(&state) % i]);
+  const auto n = ids.size();
   const auto n_val = static_cast<size_t>(std::llround(val_fraction * static_cast<double>(n)));
   const auto n_test = static_cast<size_t>(std::llround(test_fraction * static_cast<double>(n)));
+  std::map<int64_t, int> part_of;  // 0 train, 1 val, 2 test
+  for (size_t i = 0; i < n; ++i) part_of[ids[i]] = i < n_val ? 1 : i < n_val + n_test ? 2 : 0;
+  std::stable_sort(episodes.begin(), episodes.end(),
+                   [](const HeadEpisode& a, const HeadEpisode& b) { return a.episode_id < b.episode_id; });
   EpisodeSplit split;
-  for (size_t i = 0; i < n; ++i) {
-    auto& part = i < n_val ? split.val : i < n_val + n_test ? split.test : split.train;
-    part.push_back(std::move(episodes[i]));
+  for (auto& e : episodes) {
+    const int part = part_of[e.episode_id];
+    (part == 1 ? split.val : part == 2 ? split.test : split.train).push_back(std::move(e));
   }
   return split;
 }
