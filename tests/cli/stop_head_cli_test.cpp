@@ -2,8 +2,13 @@
 // collect, train, inspect, tune, replay, then eval, run and bench with the head; and the
 // clear errors of bad input.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 
+#include <chrono>
 #include <filesystem>
+#include <thread>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -119,6 +124,43 @@ TEST(StopHeadCli, CollectTrainTuneReplayThenRunWithTheHead) {
     ++ranked;
   }
   EXPECT_GT(ranked, 0);
+}
+
+// Training killed with SIGKILL once it has finished an epoch or two, then rerun: the head is the
+// uninterrupted run's, byte for byte.
+TEST(StopHeadCli, KilledTrainingResumesToTheUninterruptedHead) {
+  const Fixture& f = fixture();
+  const std::string dir = f.dir + "/kill";
+  fs::remove_all(dir);
+  ASSERT_EQ(run("stop-head collect" + f.backbone + " --width 160 --height 120 --episodes " +
+                f.episodes + " --out " + dir + "/own").status, 0);
+  const std::string train = "stop-head train --collection " + dir +
+                            "/own --kind mlp-hidden --rollouts all --epochs 12 --patience 12 --out ";
+  CliRun r = run(train + dir + "/straight");
+  ASSERT_EQ(r.status, 0) << r.output;
+  for (int trial = 0; trial < 3; ++trial) {
+    const std::string out = dir + "/killed-" + std::to_string(trial);
+    std::vector<std::string> words = {EDGEVLN_CLI, "stop-head", "train", "--collection", dir + "/own",
+                                      "--kind", "mlp-hidden", "--rollouts", "all", "--epochs", "12",
+                                      "--patience", "12", "--out", out};
+    std::vector<char*> argv;
+    for (auto& w : words) argv.push_back(w.data());
+    argv.push_back(nullptr);
+    pid_t pid = 0;
+    ASSERT_EQ(posix_spawn(&pid, EDGEVLN_CLI, nullptr, nullptr, argv.data(), environ), 0);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (lines_of(out + "/curve.jsonl").size() < static_cast<size_t>(1 + trial) &&
+           std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    r = run(train + out);
+    ASSERT_EQ(r.status, 0) << r.output;
+    EXPECT_EQ(edgevln::read_file(out + "/head.gguf"), edgevln::read_file(dir + "/straight/head.gguf"))
+        << "killed after " << 1 + trial << " epochs";
+    EXPECT_EQ(lines_of(out + "/curve.jsonl").size(), lines_of(dir + "/straight/curve.jsonl").size());
+  }
 }
 
 TEST(StopHeadCli, BenchTimesEachHeadAsItsOwnPhase) {
