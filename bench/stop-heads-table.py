@@ -1,0 +1,70 @@
+#!/usr/bin/env python3
+"""Table I(b) rows from a bench/stop-heads.sh output directory (standard library only).
+
+    bench/stop-heads-table.py OUT
+
+Per head: its tuned trigger (on val_seen), SR/OSR/SPL/NE on val_unseen by replay, episodes it
+corrected and broke against no head with the exact McNemar p (from `edgevln compare`), the
+same for the upper bound (trigger tuned on val_unseen itself), and the head's size.
+"""
+import json
+import os
+import re
+import sys
+
+
+def summary(path):
+    with open(os.path.join(path, "summary.json")) as f:
+        return json.load(f)
+
+
+def compare(path):
+    text = open(path).read()
+    m = re.search(r"corrected (\d+) episodes, broke (\d+) \(p = ([0-9.e+-]+)\)", text)
+    return (int(m.group(1)), int(m.group(2)), float(m.group(3))) if m else (0, 0, 1.0)
+
+
+def chosen(path):
+    for line in open(path):
+        if line.startswith("*"):
+            m = re.search(r"threshold ([0-9.]+)\s+margin ([0-9.]+)\s+min_steps (\d+)\s+SR\s+([0-9.]+)", line)
+            return m.groups()
+    return ("?", "?", "?", "?")
+
+
+def row(name, s, c=None):
+    cells = [name, "%.2f" % (100 * s["success"]), "%.2f" % (100 * s["os"]),
+             "%.2f" % (100 * s["spl"]), "%.2f" % s["ne"]]
+    if c:
+        cells += ["%d / %d" % (c[0], c[1]), "%.2g" % c[2]]
+    else:
+        cells += ["", ""]
+    return cells
+
+
+def main():
+    out = sys.argv[1]
+    heads = sorted(os.listdir(os.path.join(out, "heads")))
+    heads = [h for h in heads if os.path.isdir(os.path.join(out, "heads", h))]
+    print("| head | trigger (tuned on val_seen) | val_seen SR | SR | OSR | SPL | NE | corrected / broken | p "
+          "| upper bound SR | upper corrected / broken | upper p | size MB |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    base = summary(os.path.join(out, "replay", "no-head"))
+    cells = row("no head", base)
+    print("| " + " | ".join([cells[0], "", ""] + cells[1:] + ["", "", "", ""]) + " |")
+    for h in heads:
+        replay = os.path.join(out, "replay", h)
+        if not os.path.exists(os.path.join(replay, "summary.json")):
+            continue
+        t, m, ms, val_sr = chosen(os.path.join(out, "heads", h, "tune-val_seen.txt"))
+        cells = row(h, summary(replay), compare(replay + ".compare.txt"))
+        upper = summary(replay + "-upper")
+        uc = compare(replay + "-upper.compare.txt")
+        size = os.path.getsize(os.path.join(out, "heads", h, "head.gguf")) / 1e6
+        print("| " + " | ".join([cells[0], "%s / %s / %s" % (t, m, ms), val_sr] + cells[1:] +
+                                 ["%.2f" % (100 * upper["success"]), "%d / %d" % uc[:2], "%.2g" % uc[2],
+                                  "%.2f" % size]) + " |")
+
+
+if __name__ == "__main__":
+    main()
