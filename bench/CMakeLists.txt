@@ -1,4 +1,5 @@
 foreach(bench vision-throughput tap-cost driver-strategies batch-invariance image-ablation
+    stop-head-cost
     frame-probe)
   add_executable(bench-${bench} ${bench}.cpp)
   target_include_directories(bench-${bench} PRIVATE ${PROJECT_SOURCE_DIR}/src)
