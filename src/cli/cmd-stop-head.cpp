@@ -208,13 +208,18 @@ void add_replay_command(CLI::App* parent) {
   auto threshold = std::make_shared<float>(std::nanf(""));
   auto margin = std::make_shared<float>(std::nanf(""));
   auto min_steps = std::make_shared<int>(-1);
+  auto traces = std::make_shared<std::string>();
   cmd->add_option("--head", *head_path, "stop-head GGUF (none: the backbone's own results)");
+  cmd->add_option("--ranks", *traces,
+                  "write per episode the decisions' steps, ranks, targets and distances, and where "
+                  "the trigger fired (JSON lines)");
   cmd->add_option("--collection", *dirs, "the backbone's own rollouts on the split")->required();
   cmd->add_option("--out", *out, "results.jsonl and summary.json, as `eval` writes them")->required();
   cmd->add_option("--stop-threshold", *threshold, "trigger threshold (default: the head file's)");
   cmd->add_option("--stop-margin", *margin, "trigger margin (default: the head file's)");
   cmd->add_option("--stop-min-steps", *min_steps, "trigger min_steps (default: the head file's)");
-  cmd->callback([head_path, dirs, out, threshold, margin, min_steps] {
+  cmd->callback([head_path, dirs, out, threshold, margin, min_steps, traces] {
+    if (!traces->empty() && head_path->empty()) throw Error("--ranks: needs --head");
     const stop::Collection collection(*dirs);
     std::unique_ptr<StopHead> head;
     std::vector<std::vector<float>> ranks;
@@ -230,12 +235,26 @@ void add_replay_command(CLI::App* parent) {
     }
     const std::string agent = head ? "driver+" + head->kind() : "driver";
     std::vector<eval::EpisodeResult> results;
+    std::string rank_lines;
     int fired = 0;
     for (size_t i = 0; i < collection.episodes().size(); ++i) {
+      const stop::CollectedEpisode& e = collection.episodes()[i];
       const int at = head ? stop::first_firing(ranks[i], trigger) : -1;
       fired += at >= 0;
-      results.push_back(stop::replay_episode(collection.episodes()[i], at, agent));
+      results.push_back(stop::replay_episode(e, at, agent));
+      if (!traces->empty() && head)
+        rank_lines += nlohmann::json({{"episode_id", e.episode_id},
+                                      {"success_without_head", e.result.success},
+                                      {"success", results.back().success},
+                                      {"decision_steps", e.decision_steps},
+                                      {"ranks", ranks[i]},
+                                      {"targets", stop::episode_targets(e)},
+                                      {"distances", e.distances},
+                                      {"fired_decision", at}})
+                          .dump() +
+                      "\n";
     }
+    if (!traces->empty()) write_file_atomic(*traces, rank_lines);
     make_directories(*out);
     std::string lines;
     for (const auto& r : results) lines += eval::result_to_json_line(r) + "\n";

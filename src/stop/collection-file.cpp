@@ -15,6 +15,7 @@
 #include "common/append-file.h"
 #include "common/atomic-file.h"
 #include "eval/evaluator.h"
+#include "stop/goal-label.h"
 
 namespace edgevln::stop {
 
@@ -295,6 +296,14 @@ void CollectionWriter::append(CollectedEpisode episode, const std::vector<float>
   features_floats_ += rows.size();
   done_.insert(episode.episode_id);
   episodes_.push_back(std::move(episode));
+}
+
+std::vector<float> episode_targets(const CollectedEpisode& e) {
+  const int closest = closest_approach_step(e.position_distances);
+  std::vector<float> targets;
+  for (size_t k = 0; k < e.decisions(); ++k)
+    targets.push_back(goal_rank(e.distances[k], e.visible[k] != 0, e.decision_steps[k], closest));
+  return targets;
 }
 
 std::vector<std::string> collection_shards(const std::string& dir) {

@@ -105,6 +105,9 @@ class Collection {
   std::vector<std::unique_ptr<Mapping>> maps_;
 };
 
+// goal_rank_camera_height of each of an episode's decisions (docs/stop-heads.md, "The label").
+std::vector<float> episode_targets(const CollectedEpisode& episode);
+
 // The shard file names in a collection directory: the suffixes "" or "-shard-i-of-N" found.
 std::vector<std::string> collection_shards(const std::string& dir);
 CollectedEpisode episode_from_json(const nlohmann::json& j, const std::string& where);

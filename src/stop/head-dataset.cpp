@@ -90,9 +90,7 @@ std::vector<HeadEpisode> head_episodes(const Collection& col, const HeadConfig& 
     e.episode_id = ce.episode_id;
     e.success = ce.result.success;
     e.decisions = static_cast<int>(ce.decisions());
-    const int closest = closest_approach_step(ce.position_distances);
-    for (size_t k = 0; k < ce.decisions(); ++k)
-      e.targets.push_back(goal_rank(ce.distances[k], ce.visible[k] != 0, ce.decision_steps[k], closest));
+    e.targets = episode_targets(ce);
     for (InputGroup g : groups) {
       const int width = group_width(c, g);
       std::vector<float> rows(ce.decisions() * static_cast<size_t>(width));
