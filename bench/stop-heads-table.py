@@ -5,7 +5,8 @@
 
 Per head: its tuned trigger (on val_seen), SR/OSR/SPL/NE on val_unseen by replay, episodes it
 corrected and broke against no head with the exact McNemar p (from `edgevln compare`), the
-same for the upper bound (trigger tuned on val_unseen itself), and the head's size.
+same for the upper bound (trigger tuned on val_unseen itself), and the head's trained
+parameters in MB as F32 (from `edgevln inspect`).
 """
 import json
 import os
@@ -47,7 +48,7 @@ def main():
     heads = sorted(os.listdir(os.path.join(out, "heads")))
     heads = [h for h in heads if os.path.isdir(os.path.join(out, "heads", h))]
     print("| head | trigger (tuned on val_seen) | val_seen SR | SR | OSR | SPL | NE | corrected / broken | p "
-          "| upper bound SR | upper corrected / broken | upper p | size MB |")
+          "| upper bound SR | upper corrected / broken | upper p | trained MB |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     base = summary(os.path.join(out, "replay", "no-head"))
     cells = row("no head", base)
@@ -60,7 +61,9 @@ def main():
         cells = row(h, summary(replay), compare(replay + ".compare.txt"))
         upper = summary(replay + "-upper")
         uc = compare(replay + "-upper.compare.txt")
-        size = os.path.getsize(os.path.join(out, "heads", h, "head.gguf")) / 1e6
+        m = re.search(r"parameters: \d+ trained \(([0-9.]+) MB as F32\)",
+                      open(os.path.join(out, "heads", h, "inspect.txt")).read())
+        size = float(m.group(1))
         print("| " + " | ".join([cells[0], "%s / %s / %s" % (t, m, ms), val_sr] + cells[1:] +
                                  ["%.2f" % (100 * upper["success"]), "%d / %d" % uc[:2], "%.2g" % uc[2],
                                   "%.2f" % size]) + " |")

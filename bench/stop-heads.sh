@@ -40,10 +40,11 @@ train() {
 # upper bound (the trigger tuned on val_unseen itself, not written).
 score() {
   local name=$1 dir=$out/heads/$1 head=$out/heads/$1/head.gguf
+  "$tool" inspect "$head" >"$dir/inspect.txt"
   "$tool" stop-head tune --head "$head" --collection "$col/val_seen-own" \
     --table "$dir/tune-val_seen.csv" >"$dir/tune-val_seen.txt"
   "$tool" stop-head replay --head "$head" --collection "$col/val_unseen-own" \
-    --out "$out/replay/$name" >"$out/replay/$name.txt"
+    --out "$out/replay/$name" --ranks "$out/replay/$name.ranks.jsonl" >"$out/replay/$name.txt"
   "$tool" compare "$out/replay/$name" "$out/replay/no-head" >"$out/replay/$name.compare.txt"
   "$tool" stop-head tune --head "$head" --collection "$col/val_unseen-own" --report-only \
     --table "$dir/tune-val_unseen.csv" >"$dir/tune-val_unseen.txt"

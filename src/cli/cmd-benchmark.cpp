@@ -55,6 +55,8 @@ void add_benchmark_commands(CLI::App& app) {
     eval::parse_shard(*shard, &options->shard_index, &options->shard_count);
     if (tolerance->count() > 0 && options->agent_name != "expert")
       throw Error("--expert-tolerance applies to --agent expert only, not " + options->agent_name);
+    if (options->agent_name != "driver" && !model->stop_head.empty())
+      throw Error("--stop-head: only --agent driver runs a stop head, not " + options->agent_name);
     if (options->agent_name != "driver") {
       g_exit_status = eval::run_eval_command(
           *options, eval::baseline_agent_factory(options->agent_name, options->seed, *follower));

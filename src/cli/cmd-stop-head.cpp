@@ -1,5 +1,6 @@
 // `edgevln stop-head collect|train|tune|replay|init`: the stop heads' life cycle
 // (docs/stop-heads.md).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -48,6 +49,10 @@ void add_collect_command(CLI::App* parent) {
     ModelArgs args = *model;
     if (args.tap_layers.empty())
       args.tap_layers = stop::default_tap_layers(static_cast<int>(config.n_layer));
+    // Shallowest first, once each: the last is the deepest, what a head reads by default.
+    std::sort(args.tap_layers.begin(), args.tap_layers.end());
+    args.tap_layers.erase(std::unique(args.tap_layers.begin(), args.tap_layers.end()),
+                          args.tap_layers.end());
     args.driver.vision_features = true;
     LoadedBackbone backbone = load_backbone(args);
     stop::CollectionMeta meta;
@@ -60,6 +65,12 @@ void add_collect_command(CLI::App* parent) {
     meta.llm_layers = backbone.llm->layer_count();
     meta.tower_width = backbone.vision->tower_width();
     meta.tap_layers = backbone.llm->tap_layers();
+    meta.run = {{"threads", args.threads},
+                {"context", args.context},
+                {"gpu_layers", args.gpu_layers},
+                {"vision_gpu", args.vision_gpu},
+                {"exact_attention", args.exact_attention},
+                {"repack_weights", !args.no_repack}};
     std::fprintf(stderr, "backbone: %s + %s, taps %s, decoding: %s\n", args.model.c_str(),
                  args.vision.c_str(), nlohmann::json(meta.tap_layers).dump().c_str(),
                  decoding_summary(backbone.driver->options()).c_str());
@@ -108,7 +119,7 @@ void add_train_command(CLI::App* parent) {
     const stop::Loss chosen_loss = stop::parse_loss(*loss, "--loss");
     const stop::Collection collection(*dirs);
     const auto& taps = collection.meta().tap_layers;
-    const int layer = *tap > 0 ? *tap : (taps.empty() ? -1 : taps.back());
+    const int layer = *tap > 0 ? *tap : (taps.empty() ? -1 : *std::max_element(taps.begin(), taps.end()));
     stop::HeadConfig head = stop::default_head_config(k, collection.meta().llm_width,
                                                       collection.meta().tower_width, layer);
     head.mlp_widths = o->head.mlp_widths;
@@ -154,6 +165,14 @@ void add_tune_command(CLI::App* parent) {
   cmd->add_flag("--report-only", *report_only,
                 "write no head: e.g. the upper bound of tuning on the reported split itself");
   cmd->callback([head_path, dirs, grid, out, table, report_only] {
+    for (float v : grid->thresholds)
+      if (!(v >= 0 && v <= 1)) throw Error("--thresholds: found " + std::to_string(v) + ", expected 0..1");
+    for (float v : grid->margins)
+      if (!(v >= 0 && v <= 1)) throw Error("--margins: found " + std::to_string(v) + ", expected 0..1");
+    for (int v : grid->min_steps)
+      if (v < 0) throw Error("--min-steps: found " + std::to_string(v) + ", expected >= 0");
+    if (grid->thresholds.empty() || grid->margins.empty() || grid->min_steps.empty())
+      throw Error("stop-head tune: every grid axis needs at least one value");
     const auto head = StopHead::load(*head_path);
     const stop::Collection collection(*dirs);
     stop::require_same_backbone(*head, collection);
@@ -215,12 +234,18 @@ void add_replay_command(CLI::App* parent) {
                   "the trigger fired (JSON lines)");
   cmd->add_option("--collection", *dirs, "the backbone's own rollouts on the split")->required();
   cmd->add_option("--out", *out, "results.jsonl and summary.json, as `eval` writes them")->required();
-  cmd->add_option("--stop-threshold", *threshold, "trigger threshold (default: the head file's)");
-  cmd->add_option("--stop-margin", *margin, "trigger margin (default: the head file's)");
-  cmd->add_option("--stop-min-steps", *min_steps, "trigger min_steps (default: the head file's)");
+  cmd->add_option("--stop-threshold", *threshold, "trigger threshold (default: the head file's)")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--stop-margin", *margin, "trigger margin (default: the head file's)")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--stop-min-steps", *min_steps, "trigger min_steps (default: the head file's)")
+      ->check(CLI::NonNegativeNumber);
   cmd->callback([head_path, dirs, out, threshold, margin, min_steps, traces] {
     if (!traces->empty() && head_path->empty()) throw Error("--ranks: needs --head");
     const stop::Collection collection(*dirs);
+    if (collection.meta().source != "own")
+      throw Error(collection.where() + ": source '" + collection.meta().source +
+                  "': a replay needs the backbone's own rollouts (collect --source own)");
     std::unique_ptr<StopHead> head;
     std::vector<std::vector<float>> ranks;
     StopTrigger trigger;

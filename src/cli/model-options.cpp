@@ -176,8 +176,8 @@ LoadedBackbone load_models(const ModelArgs& a) {
     b.stop_head = StopHead::load(a.stop_head);
     // Before the LLM is asked to tap the head's layer: the head's widths against the files.
     const LlmConfig llm = read_llm_config(GgufFile(a.model));
-    stop::check_head_fits(stop::read_head_file(a.stop_head).config, a.stop_head,
-                          static_cast<int>(llm.n_embd), static_cast<int>(llm.n_layer),
+    stop::check_head_fits(*b.stop_head, a.stop_head, static_cast<int>(llm.n_embd),
+                          static_cast<int>(llm.n_layer),
                           static_cast<int>(read_vision_config(GgufFile(a.vision)).width));
     const int layer = b.stop_head->tap_layer();
     if (layer >= 1 && std::find(taps.begin(), taps.end(), layer) == taps.end())

@@ -15,8 +15,7 @@ namespace edgevln {
 
 struct CachedFrame {
   Image image;
-  std::vector<float> embedding;   // empty until encoded
-  std::vector<float> tower_mean;  // with the embedding, where vision features are wanted
+  std::vector<float> embedding;  // empty until encoded
   bool has_cells = false;
   prune::CellVoxels cells;
 };

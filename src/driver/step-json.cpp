@@ -37,4 +37,26 @@ nlohmann::json step_json(const StepResult& r) {
   return j;
 }
 
+nlohmann::json driver_options_json(const DriverOptions& o) {
+  nlohmann::json j = {
+      {"strategy", o.strategy == DriverOptions::Strategy::Fast ? "fast" : "faithful"},
+      {"window_steps", o.window_steps},
+      {"memory_frames", o.memory_frames},
+      {"max_new_tokens", o.max_new_tokens},
+      {"constrain_to_actions", o.constrain_to_actions},
+      {"chunk_actions", {o.min_chunk_actions, o.max_chunk_actions}},
+      {"restricted_head", o.restricted_head},
+      {"random_image_phrase", o.random_image_phrase},
+      {"phrase_seed", o.phrase_seed},
+      {"prune",
+       {{"enabled", o.prune.enabled},
+        {"voxel_size_m", o.prune.voxel_size_m},
+        {"bucket_steps", o.prune.bucket_steps},
+        {"min_kept_fraction", o.prune.min_kept_fraction},
+        {"max_depth_m", o.prune.max_depth_m}}}};
+  if (o.stop_trigger)
+    j["stop_trigger"] = {o.stop_trigger->threshold, o.stop_trigger->margin, o.stop_trigger->min_steps};
+  return j;
+}
+
 }  // namespace edgevln

@@ -40,7 +40,10 @@ class StreamVlnDriver final : public Driver {
  private:
   bool fast() const { return options_.strategy == DriverOptions::Strategy::Fast; }
   void call_model(int step, StepResult& result);
-  const std::vector<float>& embedding_of(int step, StepResult& result);
+  // The frame's embedding, encoded now unless cached; `tower_mean` receives the tower mean
+  // when the frame is encoded (always, for a call's own frame).
+  const std::vector<float>& embedding_of(int step, StepResult& result,
+                                         std::vector<float>* tower_mean = nullptr);
   std::vector<std::vector<float>> memory_blocks(int window_start, StepResult& result);
   std::vector<int32_t> decode_answer(std::vector<Segment> segments, StepResult& result);
   bool rank_decision(StepResult& result);
@@ -62,8 +65,7 @@ class StreamVlnDriver final : public Driver {
   std::vector<int32_t> cached_prefix_;  // fast: tokens of the cache's first text segment
   uint64_t phrase_state_ = 0;
   FrameCache frames_;
-  std::vector<float> scratch_embedding_;   // faithful: this call's re-encoded frame
-  std::vector<float> scratch_tower_mean_;  // ... and its tower mean
+  std::vector<float> scratch_embedding_;  // faithful: this call's re-encoded frame
 
   const StopHead* stop_head_;
   StopTrigger stop_trigger_;
@@ -71,6 +73,7 @@ class StreamVlnDriver final : public Driver {
   int head_tap_index_ = -1;  // the head's layer among llm_.tap_layers()
   std::unique_ptr<StopHead::Episode> stop_episode_;
   stop::TriggerState trigger_state_{StopTrigger{}};
+  bool stop_head_fired_ = false;  // this episode's: the head ends an episode once
   std::vector<float> instruction_feature_;  // for a head that reads the instruction
 };
 
@@ -120,6 +123,7 @@ void StreamVlnDriver::reset(const std::string& instruction) {
   if (stop_head_) {
     stop_episode_ = stop_head_->begin_episode();
     trigger_state_ = stop::TriggerState(stop_trigger_);
+    stop_head_fired_ = false;
     if (stop_head_->instruction_width() > 0)
       instruction_feature_ = stop::instruction_embedding(llm_, instruction);
   }
@@ -171,22 +175,21 @@ StepResult StreamVlnDriver::step(const Observation& observation) {
   return result;
 }
 
-const std::vector<float>& StreamVlnDriver::embedding_of(int step, StepResult& result) {
+const std::vector<float>& StreamVlnDriver::embedding_of(int step, StepResult& result,
+                                                       std::vector<float>* tower_mean) {
   CachedFrame* frame = frames_.find(step);
   if (!frame) throw Error("driver: frame of step " + std::to_string(step) + " is not cached");
+  // A call's frame enters the cache at its own step, so it is never encoded before its call.
   if (fast() && !frame->embedding.empty()) return frame->embedding;
   VisionTiming timing;
-  std::vector<float> tower_mean;
-  auto embedding = vision_.encode(frame->image, &timing, wants_vision_ ? &tower_mean : nullptr);
+  auto embedding = vision_.encode(frame->image, &timing, tower_mean);
   result.timings.vision_ms += timing.preprocess_ms + timing.compute_ms;
   ++result.frames_encoded;
   if (!fast()) {  // StreamVLN re-encodes every image it needs, every time
     scratch_embedding_ = std::move(embedding);
-    scratch_tower_mean_ = std::move(tower_mean);
     return scratch_embedding_;
   }
   frame->embedding = std::move(embedding);
-  frame->tower_mean = std::move(tower_mean);
   return frame->embedding;
 }
 
@@ -213,13 +216,15 @@ std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(int window_start,
 void StreamVlnDriver::call_model(int step, StepResult& result) {
   result.generated = true;
   const bool tap = !llm_.tap_layers().empty();
+  std::vector<float>* tower_mean = wants_vision_ ? &result.vision_feature : nullptr;
   const std::string phrase = next_phrase();
   std::vector<Segment> segments;
   if (!window_open_) {
     result.window_start = true;
     auto memory = step > 0 ? memory_blocks(step, result) : std::vector<std::vector<float>>{};
     segments =
-        window_first_turn(instruction_, step > 0, memory, embedding_of(step, result), tap, phrase);
+        window_first_turn(instruction_, step > 0, memory, embedding_of(step, result, tower_mean),
+                          tap, phrase);
     if (fast()) {
       // Keep the longest cached prefix of the first text segment; it is the same tokens at
       // the same positions, so reusing it changes nothing but the time.
@@ -238,23 +243,21 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     pending_stop_ = -1;
     window_open_ = true;
   } else {
-    segments = later_turn(embedding_of(step, result), tap, phrase);
+    segments = later_turn(embedding_of(step, result, tower_mean), tap, phrase);
     if (pending_stop_ >= 0)
       segments.insert(segments.begin(), Segment::from_tokens({pending_stop_}));
   }
-  // The current frame was encoded last (memory first), so the faithful scratch holds it.
-  if (wants_vision_) result.vision_feature = fast() ? frames_.find(step)->tower_mean : scratch_tower_mean_;
   const auto tokens = decode_answer(std::move(segments), result);
   result.text = llm_.detokenize(tokens);
   result.chunk = parse_actions(result.text);
   last_chunk_ = result.chunk;
-  // The answer is decoded whatever the head says, so the cache holds the same tokens as
-  // without it and a driver stepped past the STOP goes on as the backbone would.
+  // The head's STOP replaces the chunk's first action. The answer is decoded whatever the head
+  // says and the head fires once an episode, so a driver stepped past its STOP goes on with the
+  // rest of the chunk and calls the model when the backbone would.
+  queue_.assign(result.chunk.begin(), result.chunk.end());
   if (rank_decision(result)) {
     result.stop_head_fired = true;
-    queue_.assign(1, Action::Stop);
-  } else {
-    queue_.assign(result.chunk.begin(), result.chunk.end());
+    queue_.front() = Action::Stop;
   }
 }
 
@@ -266,7 +269,8 @@ bool StreamVlnDriver::rank_decision(StepResult& result) {
   if (stop_head_->vision_width() > 0) inputs.vision = result.vision_feature.data();
   if (stop_head_->instruction_width() > 0) inputs.instruction = instruction_feature_.data();
   result.stop_rank = stop_episode_->rank(inputs);
-  const bool fire = trigger_state_.update(result.stop_rank);
+  const bool fire = trigger_state_.update(result.stop_rank) && !stop_head_fired_;
+  stop_head_fired_ = stop_head_fired_ || fire;
   result.timings.stop_head_ms = ms_since(start);
   return fire;
 }

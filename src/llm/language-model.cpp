@@ -124,6 +124,7 @@ class LlamaLanguageModel final : public LanguageModel {
   int position_ = 0;
   size_t n_vocab_ = 0;
   std::vector<int> tap_layers_;
+  mutable std::unique_ptr<GgufFile> table_file_;  // embed_tokens' reader, opened on first use
   std::vector<float> logit_rows_;  // kept rows of the last decode, n_vocab_ each
   Tap tap_;
   bool head_on_cpu_ = true;
@@ -235,7 +236,8 @@ std::string LlamaLanguageModel::detokenize(const std::vector<int32_t>& tokens) c
 }
 
 std::vector<float> LlamaLanguageModel::embed_tokens(const std::vector<int32_t>& tokens) const {
-  const GgufFile file(path_);
+  if (!table_file_) table_file_ = std::make_unique<GgufFile>(path_);
+  const GgufFile& file = *table_file_;
   const TensorInfo* found = file.find_tensor("token_embd.weight");
   if (!found || found->shape.size() != 2 || found->shape[0] != n_embd_)
     throw Error(path_ + ": token_embd.weight: expected a matrix of rows of " +

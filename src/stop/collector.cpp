@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "driver/step-json.h"
 #include "eval/baseline-agents.h"
 #include "eval/episode-io.h"
 #include "eval/progress-bar.h"
@@ -104,21 +105,15 @@ int run_collect(const CollectOptions& o, Driver& driver, const LanguageModel& ll
   meta.episodes = run.episodes_path;
   meta.shard = std::to_string(run.shard_index) + "/" + std::to_string(run.shard_count);
   meta.limit = run.limit;
-  const DriverOptions& d = driver.options();
-  meta.run = {{"max_steps", run.max_steps},
-              {"success_distance", run.success_distance},
-              {"camera",
-               {{"width", run.camera.width},
-                {"height", run.camera.height},
-                {"hfov_deg", run.camera.hfov_deg}}},
-              {"strategy", d.strategy == DriverOptions::Strategy::Fast ? "fast" : "faithful"},
-              {"window_steps", d.window_steps},
-              {"memory_frames", d.memory_frames},
-              {"constrain_to_actions", d.constrain_to_actions},
-              {"chunk_actions", {d.min_chunk_actions, d.max_chunk_actions}},
-              {"prune", d.prune.enabled},
-              {"expert_tolerance", o.expert.tolerance_turns},
-              {"expected", mine.size()}};
+  // What the caller put in meta.run (the runtime: threads, context, ...) and what is known here.
+  meta.run["max_steps"] = run.max_steps;
+  meta.run["success_distance"] = run.success_distance;
+  meta.run["camera"] = {{"width", run.camera.width},
+                        {"height", run.camera.height},
+                        {"hfov_deg", run.camera.hfov_deg}};
+  meta.run["driver"] = driver_options_json(driver.options());
+  meta.run["expert_tolerance"] = o.expert.tolerance_turns;
+  meta.run["expected"] = mine.size();
   CollectionWriter writer(run.out_dir, eval::shard_suffix(run.shard_index, run.shard_count), meta);
 
   int successes = 0, oracle = 0;

@@ -25,7 +25,8 @@ struct CollectOptions {
 };
 
 // The driver must tap `meta.tap_layers` and report vision features; `meta` names the
-// backbone (the caller fills its files, widths and taps; run-time fields are added here).
+// backbone (the caller fills its files, widths, taps and, in meta.run, the runtime settings;
+// the episodes, shard, camera and driver settings are added here).
 // Returns the number of episodes in the shard's collection.
 int run_collect(const CollectOptions& options, Driver& driver, const LanguageModel& llm,
                 CollectionMeta meta);

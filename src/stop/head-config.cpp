@@ -124,24 +124,40 @@ void validate_head_config(const HeadConfig& c, const std::string& where) {
   require(t.min_steps >= 0, where, "trigger.min_steps", str(t.min_steps), ">= 0");
 }
 
-void check_head_fits(const HeadConfig& c, const std::string& where, int llm_width, int llm_layers,
-                     int tower_width) {
+namespace {
+
+// Widths of 0 (and tap layer -1) are inputs the head does not read.
+void check_widths(const std::string& where, int hidden, int tap_layer, int vision, int instruction,
+                  int llm_width, int llm_layers, int tower_width) {
   const auto mismatch = [&](const char* field, int found, const std::string& expected) {
     throw Error(where + ": edgevln.stop_head." + field + ": found " + std::to_string(found) +
                 ", expected " + expected);
   };
-  if (c.reads_hidden() && c.hidden_width != llm_width)
-    mismatch("hidden_width", c.hidden_width, std::to_string(llm_width) + " (the LLM's embedding_length)");
-  if (c.reads_hidden() && c.tap_layer > llm_layers - 1)
-    mismatch("tap_layer", c.tap_layer,
+  if (hidden > 0 && hidden != llm_width)
+    mismatch("hidden_width", hidden, std::to_string(llm_width) + " (the LLM's embedding_length)");
+  if (hidden > 0 && tap_layer > llm_layers - 1)
+    mismatch("tap_layer", tap_layer,
              "1.." + std::to_string(llm_layers - 1) + " (the LLM has " + std::to_string(llm_layers) +
                  " layers)");
-  if (c.reads_vision() && c.vision_width != tower_width)
-    mismatch("vision_width", c.vision_width,
-             std::to_string(tower_width) + " (the vision tower's embedding_length)");
-  if (c.reads_instruction() && c.instruction_width != llm_width)
-    mismatch("instruction_width", c.instruction_width,
-             std::to_string(llm_width) + " (the LLM's embedding_length)");
+  if (vision > 0 && vision != tower_width)
+    mismatch("vision_width", vision, std::to_string(tower_width) + " (the vision tower's embedding_length)");
+  if (instruction > 0 && instruction != llm_width)
+    mismatch("instruction_width", instruction, std::to_string(llm_width) + " (the LLM's embedding_length)");
+}
+
+}  // namespace
+
+void check_head_fits(const HeadConfig& c, const std::string& where, int llm_width, int llm_layers,
+                     int tower_width) {
+  check_widths(where, c.reads_hidden() ? c.hidden_width : 0, c.tap_layer,
+               c.reads_vision() ? c.vision_width : 0, c.reads_instruction() ? c.instruction_width : 0,
+               llm_width, llm_layers, tower_width);
+}
+
+void check_head_fits(const StopHead& h, const std::string& where, int llm_width, int llm_layers,
+                     int tower_width) {
+  check_widths(where, h.hidden_width(), h.tap_layer(), h.vision_width(), h.instruction_width(),
+               llm_width, llm_layers, tower_width);
 }
 
 std::vector<InputGroup> input_groups(const HeadConfig& c) {
@@ -201,7 +217,7 @@ std::vector<ParameterSpec> head_parameters(const HeadConfig& c) {
   if (c.kind == HeadKind::Latte) {
     const LatteShape& l = c.latte;
     linear("latte.in", c.hidden_width, l.width);
-    p.push_back({"latte.pos", {l.width, l.buffer}, Init::Normalisation, true});
+    p.push_back({"latte.pos", {l.width, l.buffer}, Init::Position, true});
     for (int b = 0; b < l.layers; ++b) {
       const std::string blk = "latte.blk." + std::to_string(b);
       norm(blk + ".ln1", l.width);

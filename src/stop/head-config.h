@@ -72,6 +72,8 @@ void validate_head_config(const HeadConfig& config, const std::string& where);
 // backbone of these widths (the tap layer must be one of the LLM's 1..layers-1).
 void check_head_fits(const HeadConfig& config, const std::string& where, int llm_width,
                      int llm_layers, int tower_width);
+void check_head_fits(const StopHead& head, const std::string& where, int llm_width, int llm_layers,
+                     int tower_width);
 
 // The input feature groups a head normalises, each with a mean and a scale (1 / std) tensor.
 enum class InputGroup { Hidden, Vision, Instruction };
@@ -82,7 +84,7 @@ int group_width(const HeadConfig& config, InputGroup group);
 struct ParameterSpec {
   std::string name;
   std::vector<int64_t> shape;  // ggml order: shape[0] is contiguous (a matrix's input side)
-  enum class Init { Matrix, Zeros, Ones, Normalisation } init = Init::Zeros;
+  enum class Init { Matrix, Zeros, Ones, Position } init = Init::Zeros;
   bool trainable = true;  // false: the input statistics, set from the training data
   int64_t elements() const;
 };

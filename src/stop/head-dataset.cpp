@@ -70,15 +70,7 @@ std::vector<HeadEpisode> head_episodes(const Collection& col, const HeadConfig& 
   if (rollouts != "successful" && rollouts != "all")
     throw Error("--rollouts: found '" + rollouts + "', expected successful | all");
   const CollectionMeta& m = col.meta();
-  if (c.reads_hidden() && c.hidden_width != m.llm_width)
-    throw Error(col.where() + ": hidden states of " + std::to_string(m.llm_width) +
-                " floats, but the head reads " + std::to_string(c.hidden_width));
-  if (c.reads_vision() && c.vision_width != m.tower_width)
-    throw Error(col.where() + ": vision features of " + std::to_string(m.tower_width) +
-                " floats, but the head reads " + std::to_string(c.vision_width));
-  if (c.reads_instruction() && c.instruction_width != m.llm_width)
-    throw Error(col.where() + ": instruction embeddings of " + std::to_string(m.llm_width) +
-                " floats, but the head reads " + std::to_string(c.instruction_width));
+  check_head_fits(c, "a head for " + col.where(), m.llm_width, m.llm_layers, m.tower_width);
   const int hidden_at = c.reads_hidden() ? col.hidden_offset(c.tap_layer) : 0;
   const auto groups = input_groups(c);
   std::vector<HeadEpisode> out;

@@ -175,7 +175,7 @@ HeadWeights initial_weights(const HeadConfig& config, uint64_t seed) {
         for (float& v : t) v = uniform(bound);
         break;
       }
-      case Init::Normalisation:
+      case Init::Position:
         for (float& v : t) v = uniform(0.02f * std::sqrt(3.0f));
         break;
       case Init::Ones:

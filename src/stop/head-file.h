@@ -27,7 +27,8 @@ HeadFile read_head_file(const std::string& path);
 void write_head_file(const std::string& path, const HeadFile& head);
 
 // Seeded initialisation: matrices uniform with PyTorch nn.Linear's bound 1/sqrt(fan_in), the
-// positional table N(0, 0.02)-like uniform, norms at 1, biases and input statistics at 0 / 1.
+// positional table uniform with a standard deviation of 0.02, norms at 1, biases and input
+// statistics at 0 / 1.
 HeadWeights initial_weights(const HeadConfig& config, uint64_t seed);
 
 // For `inspect`: kind, inputs, sizes, trigger, provenance, one field a line.

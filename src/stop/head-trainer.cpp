@@ -24,34 +24,13 @@ namespace {
 
 constexpr const char* kCheckpointKind = "stop-head-trainer-v1";
 
-// LATTE's batches: whole episodes in `order`, packed until the next would not fit.
-struct Packing {
-  std::vector<std::vector<size_t>> batches;
-  std::vector<int> rows;  // real rows per batch
+// The batches of an epoch: MLP rows are decisions, taken in `order` (decision indices into
+// all_decisions); LATTE rows are whole episodes, taken in `order` (episode indices) and packed
+// until the next would pass `batch_rows` (an episode longer than that is a batch alone).
+struct Plan {
+  std::vector<std::vector<RowRef>> decisions;
+  std::vector<std::vector<size_t>> episodes;
 };
-
-Packing pack_episodes(const std::vector<HeadEpisode>& episodes, const std::vector<size_t>& order,
-                      int batch_rows) {
-  Packing packing;
-  std::vector<size_t> batch;
-  int rows = 0;
-  for (size_t e : order) {
-    const int n = episodes[e].decisions;
-    if (!batch.empty() && rows + n > batch_rows) {
-      packing.batches.push_back(batch);
-      packing.rows.push_back(rows);
-      batch.clear();
-      rows = 0;
-    }
-    batch.push_back(e);
-    rows += n;
-  }
-  if (!batch.empty()) {
-    packing.batches.push_back(batch);
-    packing.rows.push_back(rows);
-  }
-  return packing;
-}
 
 std::vector<RowRef> all_decisions(const std::vector<HeadEpisode>& episodes) {
   std::vector<RowRef> all;
@@ -60,14 +39,62 @@ std::vector<RowRef> all_decisions(const std::vector<HeadEpisode>& episodes) {
   return all;
 }
 
-void shuffle(std::vector<size_t>& v, uint64_t seed) {
-  uint64_t state = seed;
-  for (size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[splitmix64(&state) % i]);
+Plan plan_batches(const HeadConfig& c, const std::vector<HeadEpisode>& episodes,
+                  const std::vector<size_t>& order, int batch_rows) {
+  Plan plan;
+  if (c.kind != HeadKind::Latte) {
+    const std::vector<RowRef> all = all_decisions(episodes);
+    for (size_t start = 0; start < order.size(); start += static_cast<size_t>(batch_rows)) {
+      std::vector<RowRef> batch;
+      for (size_t i = start; i < std::min(order.size(), start + batch_rows); ++i)
+        batch.push_back(all[order[i]]);
+      plan.decisions.push_back(std::move(batch));
+    }
+    return plan;
+  }
+  std::vector<size_t> batch;
+  int rows = 0;
+  for (size_t e : order) {
+    const int n = episodes[e].decisions;
+    if (!batch.empty() && rows + n > batch_rows) {
+      plan.episodes.push_back(batch);
+      batch.clear();
+      rows = 0;
+    }
+    batch.push_back(e);
+    rows += n;
+  }
+  if (!batch.empty()) plan.episodes.push_back(batch);
+  return plan;
 }
 
-void shuffle_rows(std::vector<RowRef>& v, uint64_t seed) {
+// Runs `fn` over the plan's batches; each real row weighs 1 / (its batch's rows) with `mean`,
+// else 1 (a sum of squared errors).
+template <class F>
+void for_each_batch(const HeadConfig& c, const HeadWeights& w,
+                    const std::vector<HeadEpisode>& episodes, const Plan& plan, int graph_rows,
+                    bool mean, F&& fn) {
+  for (const auto& batch : plan.decisions)
+    fn(decision_batch(c, w, episodes, batch, graph_rows,
+                      mean ? 1.0f / static_cast<float>(batch.size()) : 1.0f));
+  for (const auto& batch : plan.episodes) {
+    int rows = 0;
+    for (size_t e : batch) rows += episodes[e].decisions;
+    fn(sequence_batch(c, w, episodes, batch, graph_rows, mean ? 1.0f / static_cast<float>(rows) : 1.0f));
+  }
+}
+
+std::vector<size_t> identity(size_t n) {
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  return order;
+}
+
+std::vector<size_t> shuffled(size_t n, uint64_t seed) {
+  std::vector<size_t> order = identity(n);
   uint64_t state = seed;
-  for (size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[splitmix64(&state) % i]);
+  for (size_t i = n; i > 1; --i) std::swap(order[i - 1], order[splitmix64(&state) % i]);
+  return order;
 }
 
 uint64_t epoch_seed(uint64_t seed, int64_t epoch) {
@@ -80,41 +107,49 @@ int longest(const std::vector<HeadEpisode>& episodes) {
   return n;
 }
 
-// Runs `fn(batch)` over `episodes` in order, each real row weighted `weight`.
-template <class F>
-void for_each_batch(const HeadConfig& c, const HeadWeights& w,
-                    const std::vector<HeadEpisode>& episodes, int rows, float weight, F&& fn) {
-  if (c.kind == HeadKind::Latte) {
-    std::vector<size_t> order(episodes.size());
-    std::iota(order.begin(), order.end(), size_t{0});
-    for (const auto& batch : pack_episodes(episodes, order, rows).batches)
-      fn(sequence_batch(c, w, episodes, batch, rows, weight));
-    return;
-  }
-  const auto all = all_decisions(episodes);
-  for (size_t start = 0; start < all.size(); start += static_cast<size_t>(rows)) {
-    const std::vector<RowRef> part(all.begin() + static_cast<long>(start),
-                                   all.begin() + static_cast<long>(std::min(all.size(), start + rows)));
-    fn(decision_batch(c, w, episodes, part, rows, weight));
-  }
+// The graph rows a set of episodes needs: a batch, or the longest LATTE episode.
+int graph_rows(const HeadConfig& c, const std::vector<HeadEpisode>& episodes, int batch_rows) {
+  return c.kind == HeadKind::Latte ? std::max(batch_rows, longest(episodes)) : batch_rows;
+}
+
+// The mean loss over `episodes` with the computer's current weights.
+double mean_loss_of(HeadComputer& computer, const HeadConfig& c, const std::vector<HeadEpisode>& episodes,
+                    int batch_rows) {
+  const HeadWeights w = computer.parameters().weights();
+  const size_t units = c.kind == HeadKind::Latte ? episodes.size() : all_decisions(episodes).size();
+  double sum = 0;
+  size_t n = 0;
+  for_each_batch(c, w, episodes, plan_batches(c, episodes, identity(units), batch_rows),
+                 computer.rows(), false, [&](const HeadBatch& b) {
+                   sum += computer.compute(b, nullptr, nullptr);
+                   n += static_cast<size_t>(b.real_rows);
+                 });
+  return n ? sum / static_cast<double>(n) : 0.0;
 }
 
 }  // namespace
 
 HeadComputer::HeadComputer(const HeadConfig& config, const HeadWeights& weights, int rows,
-                           int threads)
+                           int threads, bool trainable)
     : params_(config, weights), rows_(rows) {
-  backend_ = ggml_backend_cpu_init();
-  ggml_backend_cpu_set_n_threads(
-      backend_, threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-  forward_ = build_head_graph(params_, rows, false);
-  backward_ = build_head_graph(params_, rows, true);
-  forward_alloc_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
-  backward_alloc_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
-  if (!ggml_gallocr_alloc_graph(forward_alloc_, forward_.graph) ||
-      !ggml_gallocr_alloc_graph(backward_alloc_, backward_.graph)) {
+  try {
+    backend_ = ggml_backend_cpu_init();
+    if (!backend_) throw Error("stop head: cannot initialise ggml's CPU backend");
+    ggml_backend_cpu_set_n_threads(
+        backend_, threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+    forward_ = build_head_graph(params_, rows, false);
+    forward_alloc_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
+    bool allocated = ggml_gallocr_alloc_graph(forward_alloc_, forward_.graph);
+    if (trainable) {
+      backward_ = build_head_graph(params_, rows, true);
+      backward_alloc_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
+      allocated = allocated && ggml_gallocr_alloc_graph(backward_alloc_, backward_.graph);
+    }
+    if (!allocated)
+      throw Error("stop head: cannot allocate the head's graphs of " + std::to_string(rows) + " rows");
+  } catch (...) {
     release();  // a throwing constructor runs no destructor
-    throw Error("stop head: cannot allocate the training graphs of " + std::to_string(rows) + " rows");
+    throw;
   }
 }
 
@@ -148,6 +183,7 @@ void HeadComputer::fill(const HeadGraph& g, const HeadBatch& b) {
 
 double HeadComputer::compute(const HeadBatch& batch, std::vector<float>* ranks,
                              train::AdamW* optimizer) {
+  if (optimizer && !backward_.graph) throw Error("stop head: a forward-only computer cannot train");
   HeadGraph& g = optimizer ? backward_ : forward_;
   if (optimizer) ggml_graph_reset(g.graph);  // the loss's gradient is 1, every other 0
   fill(g, batch);
@@ -168,15 +204,8 @@ double HeadComputer::compute(const HeadBatch& batch, std::vector<float>* ranks,
 
 double mean_loss(const HeadConfig& c, const HeadWeights& w, const std::vector<HeadEpisode>& episodes,
                  int batch_rows, int threads) {
-  const int rows = c.kind == HeadKind::Latte ? std::max(batch_rows, longest(episodes)) : batch_rows;
-  HeadComputer computer(c, w, rows, threads);
-  double sum = 0;
-  size_t n = 0;
-  for_each_batch(c, w, episodes, rows, 1.0f, [&](const HeadBatch& b) {
-    sum += computer.compute(b, nullptr, nullptr);
-    n += static_cast<size_t>(b.real_rows);
-  });
-  return n ? sum / static_cast<double>(n) : 0.0;
+  HeadComputer computer(c, w, graph_rows(c, episodes, batch_rows), threads, /*trainable=*/false);
+  return mean_loss_of(computer, c, episodes, batch_rows);
 }
 
 HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o) {
@@ -217,13 +246,13 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
   eval::check_or_write_run_file(o.out_dir + "/train-run.json", setup);
 
   std::vector<HeadEpisode> episodes = head_episodes(col, c, o.rollouts);
-  if (episodes.size() < 3)
-    throw Error(col.where() + ": " + std::to_string(episodes.size()) + " episodes with decisions " +
-                (o.rollouts == "successful" ? "among the successful ones" : "") +
-                " to train on, expected at least 3 (try --rollouts all, or an expert collection)");
+  const size_t found = episodes.size();
   EpisodeSplit split = split_episodes(std::move(episodes), o.seed, o.val_fraction, o.test_fraction);
   if (split.train.empty() || split.val.empty())
-    throw Error(col.where() + ": the split leaves no training or no validation episode");
+    throw Error(col.where() + ": " + std::to_string(found) + " episodes with decisions" +
+                (o.rollouts == "successful" ? " among the successful ones" : "") +
+                ": too few for a training and a validation part (try --rollouts all, or an "
+                "expert collection)");
 
   HeadTrainReport report;
   report.train_episodes = split.train.size();
@@ -238,11 +267,14 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
 
   HeadWeights weights = initial_weights(c, o.seed);
   fit_standardisation(c, split.train, weights);
-  const int rows = c.kind == HeadKind::Latte
-                       ? std::max({o.batch_rows, longest(split.train), longest(split.val), longest(split.test)})
-                       : o.batch_rows;
-  HeadComputer computer(c, weights, rows, o.threads);
-  train::AdamW optimizer(computer.parameters().trainable(), o.optimizer);
+  HeadComputer computer(c, weights, graph_rows(c, split.train, o.batch_rows), o.threads);
+  HeadComputer validation(c, weights, graph_rows(c, split.val, o.batch_rows), o.threads, false);
+  // Weight decay on the layers' matrices only, as AdamWOptions says (not on positions, norms,
+  // biases or the last layer's [in, 1] matrix, which ggml counts as one-dimensional).
+  std::vector<bool> decay;
+  for (const ParameterSpec& spec : head_parameters(c))
+    if (spec.trainable) decay.push_back(spec.init == ParameterSpec::Init::Matrix);
+  train::AdamW optimizer(computer.parameters().trainable(), o.optimizer, decay);
 
   const std::string checkpoint = o.out_dir + "/checkpoint.gguf";
   const std::string curve = o.out_dir + "/curve.jsonl";
@@ -261,7 +293,14 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
     std::string kept;
     for (const std::string& line : read_complete_lines(curve, true)) {
       if (line.empty()) continue;
-      if (json::parse(line).value("epoch", int64_t{-1}) < counters.epoch) kept += line + "\n";
+      json j;
+      try {
+        j = json::parse(line);
+      } catch (const json::exception& e) {
+        throw Error(curve + ": a line that is not JSON (" + e.what() + "); remove " + o.out_dir +
+                    " to start over");
+      }
+      if (j.value("epoch", int64_t{-1}) < counters.epoch) kept += line + "\n";
     }
     write_file_atomic(curve, kept);
   }
@@ -286,33 +325,22 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
   const auto start = std::chrono::steady_clock::now();
   while (counters.epoch < o.max_epochs && extras["epochs_since_best"] < o.patience) {
     const int64_t epoch = counters.epoch;
-    std::vector<size_t> order(split.train.size());
-    std::iota(order.begin(), order.end(), size_t{0});
-    shuffle(order, epoch_seed(o.seed, epoch));
+    const size_t units = c.kind == HeadKind::Latte ? split.train.size() : report.train_decisions;
+    const Plan plan = plan_batches(c, split.train, shuffled(units, epoch_seed(o.seed, epoch)), o.batch_rows);
     double train_sum = 0;
     size_t train_rows = 0;
     const HeadWeights stats = computer.parameters().weights();  // the norm tensors never change
-    const auto step = [&](const HeadBatch& b) {
+    for_each_batch(c, stats, split.train, plan, computer.rows(), true, [&](const HeadBatch& b) {
       train_sum += computer.compute(b, nullptr, &optimizer) * b.real_rows;
       train_rows += static_cast<size_t>(b.real_rows);
       optimizer.step(1);
-    };
-    if (c.kind == HeadKind::Latte) {
-      const Packing packing = pack_episodes(split.train, order, rows);
-      for (size_t i = 0; i < packing.batches.size(); ++i)
-        step(sequence_batch(c, stats, split.train, packing.batches[i], rows,
-                            1.0f / static_cast<float>(packing.rows[i])));
-    } else {
-      std::vector<RowRef> all = all_decisions(split.train);
-      shuffle_rows(all, epoch_seed(o.seed, epoch));
-      for (size_t s = 0; s < all.size(); s += static_cast<size_t>(rows)) {
-        const std::vector<RowRef> part(all.begin() + static_cast<long>(s),
-                                       all.begin() + static_cast<long>(std::min(all.size(), s + rows)));
-        step(decision_batch(c, stats, split.train, part, rows, 1.0f / static_cast<float>(part.size())));
-      }
-    }
+    });
     const HeadWeights now = computer.parameters().weights();
-    const double val_loss = mean_loss(c, now, split.val, o.batch_rows, o.threads);
+    validation.parameters().set(now);
+    const double val_loss = mean_loss_of(validation, c, split.val, o.batch_rows);
+    if (!std::isfinite(val_loss))
+      throw Error(o.out_dir + ": the validation loss is not finite at epoch " + std::to_string(epoch) +
+                  " (training diverged): try a lower --lr");
     const double train_loss = train_sum / static_cast<double>(train_rows);
     const bool improved = val_loss < extras["best_val_loss"];
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

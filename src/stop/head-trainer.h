@@ -24,7 +24,9 @@ namespace edgevln::stop {
 // A head's parameters with the graphs to compute a batch's ranks, loss and gradients.
 class HeadComputer {
  public:
-  HeadComputer(const HeadConfig& config, const HeadWeights& weights, int rows, int threads);
+  // `trainable` false: the forward graph only (evaluation).
+  HeadComputer(const HeadConfig& config, const HeadWeights& weights, int rows, int threads,
+               bool trainable = true);
   ~HeadComputer();
   HeadComputer(const HeadComputer&) = delete;
   HeadComputer& operator=(const HeadComputer&) = delete;

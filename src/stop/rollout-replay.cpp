@@ -12,12 +12,16 @@ namespace edgevln::stop {
 void require_same_backbone(const StopHead& head, const Collection& col) {
   const HeadConfig c = read_head_file(head.path()).config;
   const CollectionMeta& m = col.meta();
-  if (!c.backbone_llm_sha256.empty() &&
-      (c.backbone_llm_sha256 != m.llm_sha256 || c.backbone_vision_sha256 != m.vision_sha256))
-    throw Error(head.path() + ": edgevln.stop_head.backbone.llm_sha256: found " +
-                c.backbone_llm_sha256.substr(0, 16) + "... (" + c.backbone_llm + "), expected " +
-                m.llm_sha256.substr(0, 16) + "... (" + m.llm + "), the backbone of " + col.where() +
+  const auto check = [&](const char* field, const std::string& found, const std::string& name,
+                         const std::string& expected, const std::string& expected_name) {
+    if (found.empty() || found == expected) return;  // a head without provenance: not checked
+    throw Error(head.path() + ": edgevln.stop_head.backbone." + field + ": found " +
+                found.substr(0, 16) + "... (" + name + "), expected " + expected.substr(0, 16) +
+                "... (" + expected_name + "), the backbone of " + col.where() +
                 ": a head ranks the features of the backbone it was trained on");
+  };
+  check("llm_sha256", c.backbone_llm_sha256, c.backbone_llm, m.llm_sha256, m.llm);
+  check("vision_sha256", c.backbone_vision_sha256, c.backbone_vision, m.vision_sha256, m.vision);
 }
 
 std::vector<std::vector<float>> rank_episodes(const StopHead& head, const Collection& col) {
@@ -25,16 +29,7 @@ std::vector<std::vector<float>> rank_episodes(const StopHead& head, const Collec
   if (m.source != "own")
     throw Error(col.where() + ": source '" + m.source +
                 "': replaying a stop head needs the backbone's own rollouts (collect --source own)");
-  if (m.llm_width != head.hidden_width() && head.hidden_width() > 0)
-    throw Error(head.path() + ": hidden_width " + std::to_string(head.hidden_width()) +
-                ", but " + col.where() + " holds hidden states of " + std::to_string(m.llm_width));
-  if (head.vision_width() > 0 && head.vision_width() != m.tower_width)
-    throw Error(head.path() + ": vision_width " + std::to_string(head.vision_width()) + ", but " +
-                col.where() + " holds tower means of " + std::to_string(m.tower_width));
-  if (head.instruction_width() > 0 && head.instruction_width() != m.llm_width)
-    throw Error(head.path() + ": instruction_width " + std::to_string(head.instruction_width()) +
-                ", but " + col.where() + " holds instruction embeddings of " +
-                std::to_string(m.llm_width));
+  check_head_fits(head, head.path(), m.llm_width, m.llm_layers, m.tower_width);
   const int hidden_at = head.tap_layer() >= 1 ? col.hidden_offset(head.tap_layer()) : 0;
   std::vector<std::vector<float>> ranks;
   for (size_t i = 0; i < col.episodes().size(); ++i) {
@@ -65,7 +60,6 @@ eval::EpisodeResult replay_episode(const CollectedEpisode& e, int fired, const s
   r.agent = agent;
   if (fired < 0) return r;
   const int step = e.decision_steps.at(static_cast<size_t>(fired));
-  if (step >= static_cast<int>(r.actions.size())) return r;  // the run ended at that step anyway
   eval::Trajectory t;
   t.positions.assign(e.positions.begin(), e.positions.begin() + step + 1);
   t.distances_to_goal.assign(e.position_distances.begin(), e.position_distances.begin() + step + 1);

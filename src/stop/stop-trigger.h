@@ -12,7 +12,6 @@ class TriggerState {
   explicit TriggerState(const StopTrigger& trigger) : trigger_(trigger) {}
   // One decision's rank; true when the trigger fires at it.
   bool update(float rank);
-  int decisions() const { return decisions_; }
 
  private:
   StopTrigger trigger_;

@@ -42,9 +42,14 @@ void ParameterState::recompute_active() {
   }
 }
 
-AdamW::AdamW(const std::vector<ggml_tensor*>& weights, const AdamWOptions& options)
+AdamW::AdamW(const std::vector<ggml_tensor*>& weights, const AdamWOptions& options,
+             const std::vector<bool>& decay)
     : options_(options) {
-  for (ggml_tensor* w : weights) parameters_.emplace_back(w, ggml_n_dims(w) >= 2);
+  if (!decay.empty() && decay.size() != weights.size())
+    throw Error("trainer: " + std::to_string(decay.size()) + " weight-decay flags for " +
+                std::to_string(weights.size()) + " weights");
+  for (size_t i = 0; i < weights.size(); ++i)
+    parameters_.emplace_back(weights[i], decay.empty() ? ggml_n_dims(weights[i]) >= 2 : decay[i]);
 }
 
 ParameterState& AdamW::state_of(const ggml_tensor* weight) {

@@ -54,7 +54,9 @@ struct ParameterState {
 
 class AdamW {
  public:
-  AdamW(const std::vector<ggml_tensor*>& weights, const AdamWOptions& options);
+  // `decay` per weight: whether weight decay applies; empty: to the tensors of 2+ dimensions.
+  AdamW(const std::vector<ggml_tensor*>& weights, const AdamWOptions& options,
+        const std::vector<bool>& decay = {});
 
   std::vector<ParameterState>& parameters() { return parameters_; }
   const std::vector<ParameterState>& parameters() const { return parameters_; }

@@ -293,3 +293,48 @@ TEST(StopHeadClosedLoop, ReplayOverACollectionIsTheDriverRunningWithTheHead) {
   EXPECT_LT(fired, static_cast<int>(closed.size()));
   EXPECT_EQ(fired_steps, fired);
 }
+
+// The head's STOP replaces the first action of its call's chunk, once an episode: a driver
+// stepped past it goes on with the rest of the chunk, and makes the model calls it makes
+// without a head, the same ones.
+TEST(StopHeadClosedLoop, TheHeadFiresOnceAndTheCallScheduleStaysTheBackbones) {
+  Backbone b = tiny({3});
+  stop::HeadConfig c = stop::default_head_config(stop::HeadKind::Latte, 256, 64, 3);
+  c.trigger = {0.0f, 0.0f, 3};  // fires at the third decision
+  const std::string path = test::scratch_dir("stop-fires-once") + "/latte.gguf";
+  stop::write_head_file(path, {c, stop::initial_weights(c, 8)});
+  const auto head = StopHead::load(path);
+  const auto frame = [](int t) {
+    Image image{32, 24, std::vector<uint8_t>(32 * 24 * 3)};
+    for (size_t i = 0; i < image.rgb.size(); ++i)
+      image.rgb[i] = static_cast<uint8_t>((i * 7 + static_cast<size_t>(t) * 31) % 251);
+    Observation o;
+    o.rgb = image;
+    return o;
+  };
+  // One driver after the other: they share the LLM's one KV cache.
+  std::vector<StepResult> without;
+  {
+    auto plain = Driver::create(*b.vision, *b.llm, b.options);
+    plain->reset("Go to the kitchen.");
+    for (int t = 0; t < 24; ++t) without.push_back(plain->step(frame(t)));
+  }
+  auto with_head = Driver::create(*b.vision, *b.llm, b.options, head.get());
+  with_head->reset("Go to the kitchen.");
+  int fired = 0;
+  for (int t = 0; t < 24; ++t) {
+    const StepResult& a = without[static_cast<size_t>(t)];
+    const StepResult h = with_head->step(frame(t));
+    ASSERT_EQ(h.generated, a.generated) << "step " << t;
+    EXPECT_EQ(h.chunk, a.chunk) << "step " << t;
+    if (h.stop_head_fired) {
+      ++fired;
+      EXPECT_EQ(t, 8);  // the third call of 4-action chunks
+      EXPECT_EQ(h.action, Action::Stop);
+    } else {
+      EXPECT_EQ(h.action, a.action) << "step " << t;
+    }
+    EXPECT_EQ(std::isnan(h.stop_rank), !h.generated) << "step " << t;
+  }
+  EXPECT_EQ(fired, 1);
+}

@@ -76,11 +76,6 @@ HeadEpisode random_episode(const HeadConfig& c, int decisions, uint64_t seed) {
   return e;
 }
 
-// The raw inputs of decision k as the driver hands them (LATTE: the unaveraged hidden state).
-struct RawDecision {
-  std::vector<float> hidden, vision, instruction;
-};
-
 std::string write_head(const HeadFile& head, const std::string& name) {
   const std::string path = test::scratch_dir("stop-head") + "/" + name + ".gguf";
   write_head_file(path, head);

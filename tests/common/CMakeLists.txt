@@ -1,0 +1,1 @@
+edgevln_add_test(common_tests sha256_test.cpp)
