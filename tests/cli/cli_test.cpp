@@ -375,6 +375,10 @@ TEST(Cli, DemoRunsTheShippedModelInClosedLoop) {
   EXPECT_NE(r.output.find("data/reference-model/llm.gguf"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("driver            1"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("latency per step"), std::string::npos) << r.output;
+  // The shipped stop head runs unless --no-stop-head.
+  EXPECT_NE(r.output.find("stop head: " + std::string(EDGEVLN_REFERENCE_MODEL) + "/latte.gguf (latte)"),
+            std::string::npos)
+      << r.output;
   bool map = false;
   for (const auto& e : std::filesystem::directory_iterator(dir + "/val_unseen-first-1/maps"))
     map = map || e.path().extension() == ".png";
@@ -402,11 +406,17 @@ TEST(Cli, DemoRunsTheShippedModelInClosedLoop) {
   EXPECT_NE(r.output.find("decoding: constrained to the answer grammar, 1..2 actions"),
             std::string::npos)
       << r.output;
-  const auto actions = [](const std::string& out) {
-    return nlohmann::json::parse(edgevln::read_file(out + "/val_unseen-first-1/results.jsonl"))
+  // That folder has no stop head: the demo says so and runs without one.
+  EXPECT_NE(r.output.find("stop head: none"), std::string::npos) << r.output;
+  const auto actions = [](const std::string& results) {
+    return nlohmann::json::parse(edgevln::read_file(results + "/results.jsonl"))
         .at("actions")
         .get<std::string>();
   };
-  EXPECT_NE(actions(keyed_out), actions(dir));
+  r = run("demo --episodes 1 --threads 1 --no-stop-head --out " + dir);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("stop head: none"), std::string::npos) << r.output;
+  const std::string plain = dir + "/val_unseen-first-1-no-stop-head";
+  EXPECT_NE(actions(keyed_out + "/val_unseen-first-1-no-stop-head"), actions(plain));
   expect_clean_failure(run("demo --model-dir " + dir + "/nowhere --out " + dir), "nowhere");
 }
