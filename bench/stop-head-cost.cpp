@@ -1,7 +1,8 @@
 // The stop heads' cost per decision (FP32 on the CPU, one thread), each kind at a backbone's
 // widths, with seeded weights: the same work a trained head does. Not a test.
 //
-//   bench-stop-head-cost [LLM_WIDTH TOWER_WIDTH [DECISIONS]]   (default: StreamVLN-8B, 3584 1152, 125)
+//   bench-stop-head-cost [LLM_WIDTH TOWER_WIDTH [DECISIONS]]   (default: StreamVLN-8B, 3584 1152,
+//   125)
 //
 // A decision of LATTE costs more the more decisions its buffer holds, so each episode ranks
 // DECISIONS decisions (125: a 500-step episode at 4 actions a call) and the mean over all of
@@ -35,7 +36,8 @@ int main(int argc, char** argv) {
   for (auto kind : {stop::HeadKind::MlpVision, stop::HeadKind::MlpConcat, stop::HeadKind::MlpFilm,
                     stop::HeadKind::MlpHidden, stop::HeadKind::Latte}) {
     const stop::HeadConfig c = stop::default_head_config(kind, llm, tower, 1);
-    const std::string path = "/tmp/edgevln-stop-head-cost-" + std::string(stop::kind_name(kind)) + ".gguf";
+    const std::string path =
+        "/tmp/edgevln-stop-head-cost-" + std::string(stop::kind_name(kind)) + ".gguf";
     stop::write_head_file(path, {c, stop::initial_weights(c, 0)});
     const auto head = StopHead::load(path);
     std::remove(path.c_str());
@@ -49,7 +51,8 @@ int main(int argc, char** argv) {
         volatile float r = episode->rank(in);
         (void)r;
         const double ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                .count();
         total += ms;
         if (k == decisions - 1) last = ms;
       }

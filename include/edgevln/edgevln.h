@@ -239,7 +239,8 @@ class StopHead {
   virtual ~StopHead() = default;
 
   virtual const std::string& path() const = 0;
-  virtual std::string kind() const = 0;  // "mlp-vision", "mlp-concat", "mlp-film", "mlp-hidden", "latte"
+  virtual std::string kind()
+      const = 0;  // "mlp-vision", "mlp-concat", "mlp-film", "mlp-hidden", "latte"
   virtual int tap_layer() const = 0;     // HF hidden_states index read; -1 = none
   virtual int hidden_width() const = 0;  // 0 where not read
   virtual int vision_width() const = 0;
@@ -282,8 +283,8 @@ struct DriverOptions {
 };
 
 struct StepTimings {
-  double vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0,
-         stop_head_ms = 0, total_ms = 0;
+  double vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0, stop_head_ms = 0,
+         total_ms = 0;
 };
 
 struct StepResult {

@@ -97,9 +97,9 @@ void add_demo_command(CLI::App& app) {
 
     o.agent_name = "driver";
     o.limit = a->full ? 0 : a->episodes;
-    o.out_dir = (fs::path(a->out) /
-                 ((a->full ? "val_unseen-full" : "val_unseen-first-" + std::to_string(a->episodes)) +
-                  (backbone.stop_head ? "" : "-no-stop-head")))
+    o.out_dir = (fs::path(a->out) / ((a->full ? "val_unseen-full"
+                                              : "val_unseen-first-" + std::to_string(a->episodes)) +
+                                     (backbone.stop_head ? "" : "-no-stop-head")))
                     .string();
     o.agent_config = backbone_record(model, backbone);
     o.write_maps = true;

@@ -10,10 +10,10 @@
 #include "common/atomic-file.h"
 #include "common/sha256.h"
 #include "eval/evaluator.h"
-#include "model/backbone-format.h"
-#include "model/gguf-file.h"
 #include "eval/gzip-file.h"
 #include "eval/results.h"
+#include "model/backbone-format.h"
+#include "model/gguf-file.h"
 #include "stop/collector.h"
 #include "stop/head-file.h"
 #include "stop/head-trainer.h"
@@ -25,17 +25,21 @@ namespace {
 
 void add_collect_command(CLI::App* parent) {
   auto* cmd = parent->add_subcommand(
-      "collect", "Closed-loop rollouts of the frozen backbone recording the heads' inputs and labels");
+      "collect",
+      "Closed-loop rollouts of the frozen backbone recording the heads' inputs and labels");
   auto model = std::make_shared<ModelArgs>();
   auto options = std::make_shared<stop::CollectOptions>();
   auto shard = std::make_shared<std::string>("0/1");
   add_model_options(cmd, *model, true);
-  cmd->add_option("--episodes", options->run.episodes_path, "VLN-CE episodes .json(.gz)")->required();
-  cmd->add_option("--gt", options->run.ground_truth_path, "ground truth (default: FILE_gt.json.gz)");
+  cmd->add_option("--episodes", options->run.episodes_path, "VLN-CE episodes .json(.gz)")
+      ->required();
+  cmd->add_option("--gt", options->run.ground_truth_path,
+                  "ground truth (default: FILE_gt.json.gz)");
   cmd->add_option("--source", options->source,
                   "own: the backbone drives | expert: the expert drives, the backbone reads")
       ->capture_default_str();
-  cmd->add_option("--out", options->run.out_dir, "collection directory (a rerun resumes)")->required();
+  cmd->add_option("--out", options->run.out_dir, "collection directory (a rerun resumes)")
+      ->required();
   cmd->add_option("--shard", *shard, "i/N: this run takes episodes k with k mod N == i")
       ->capture_default_str();
   cmd->add_option("--limit", options->run.limit, "at most this many episodes (0 = all)");
@@ -86,12 +90,14 @@ void add_train_command(CLI::App* parent) {
   auto kind = std::make_shared<std::string>();
   auto loss = std::make_shared<std::string>("mse");
   auto tap = std::make_shared<int>(0);
-  cmd->add_option("--collection", *dirs, "collection directory (repeat to join several)")->required();
+  cmd->add_option("--collection", *dirs, "collection directory (repeat to join several)")
+      ->required();
   cmd->add_option("--kind", *kind, stop::kKindNames)->required();
   cmd->add_option("--tap-layer", *tap,
                   "mlp-hidden, latte: the hidden state read (default: the deepest collected)");
   cmd->add_option("--loss", *loss, "mse | asymmetric-mse")->capture_default_str();
-  cmd->add_option("--asymmetry", o->head.asymmetry, "asymmetric-mse: weight of a rank above its target")
+  cmd->add_option("--asymmetry", o->head.asymmetry,
+                  "asymmetric-mse: weight of a rank above its target")
       ->capture_default_str();
   cmd->add_option("--mlp-widths", o->head.mlp_widths, "MLP kinds: hidden layer widths")
       ->delimiter(',')
@@ -101,9 +107,11 @@ void add_train_command(CLI::App* parent) {
       ->capture_default_str();
   cmd->add_option("--out", o->out_dir, "head.gguf, checkpoint.gguf, curve.jsonl (a rerun resumes)")
       ->required();
-  cmd->add_option("--seed", o->seed, "split, initialisation and batch order")->capture_default_str();
+  cmd->add_option("--seed", o->seed, "split, initialisation and batch order")
+      ->capture_default_str();
   cmd->add_option("--epochs", o->max_epochs, "most epochs")->capture_default_str();
-  cmd->add_option("--patience", o->patience, "epochs without a better validation loss before stopping")
+  cmd->add_option("--patience", o->patience,
+                  "epochs without a better validation loss before stopping")
       ->capture_default_str();
   cmd->add_option("--batch", o->batch_rows, "decisions per optimizer step")->capture_default_str();
   cmd->add_option("--lr", o->optimizer.learning_rate, "AdamW learning rate")->capture_default_str();
@@ -119,7 +127,8 @@ void add_train_command(CLI::App* parent) {
     const stop::Loss chosen_loss = stop::parse_loss(*loss, "--loss");
     const stop::Collection collection(*dirs);
     const auto& taps = collection.meta().tap_layers;
-    const int layer = *tap > 0 ? *tap : (taps.empty() ? -1 : *std::max_element(taps.begin(), taps.end()));
+    const int layer =
+        *tap > 0 ? *tap : (taps.empty() ? -1 : *std::max_element(taps.begin(), taps.end()));
     stop::HeadConfig head = stop::default_head_config(k, collection.meta().llm_width,
                                                       collection.meta().tower_width, layer);
     head.mlp_widths = o->head.mlp_widths;
@@ -127,26 +136,29 @@ void add_train_command(CLI::App* parent) {
     head.loss = chosen_loss;
     o->head = head;
     const stop::HeadTrainReport r = stop::train_stop_head(collection, *o);
-    std::printf("%s: %s trained on %zu episodes (%zu decisions, %.1f %% with a target above 0); "
-                "best epoch %d of %d, validation loss %.5f (%zu episodes), test loss %.5f (%zu "
-                "episodes)\n",
-                r.head_path.c_str(), kind->c_str(), r.train_episodes, r.train_decisions,
-                100 * r.positive_fraction, r.best_epoch, r.epochs, r.best_val_loss, r.val_episodes,
-                r.test_loss, r.test_episodes);
+    std::printf(
+        "%s: %s trained on %zu episodes (%zu decisions, %.1f %% with a target above 0); "
+        "best epoch %d of %d, validation loss %.5f (%zu episodes), test loss %.5f (%zu "
+        "episodes)\n",
+        r.head_path.c_str(), kind->c_str(), r.train_episodes, r.train_decisions,
+        100 * r.positive_fraction, r.best_epoch, r.epochs, r.best_val_loss, r.val_episodes,
+        r.test_loss, r.test_episodes);
   });
 }
 
 void print_score(const stop::TriggerScore& s, const char* mark) {
-  std::printf("%s threshold %.2f  margin %.2f  min_steps %d   SR %6.2f  OSR %6.2f  SPL %6.2f  NE "
-              "%5.2f  fired %d  corrected %d  broken %d\n",
-              mark, static_cast<double>(s.trigger.threshold), static_cast<double>(s.trigger.margin),
-              s.trigger.min_steps, 100 * s.summary.success, 100 * s.summary.oracle_success,
-              100 * s.summary.spl, s.summary.ne, s.fired, s.corrected, s.broken);
+  std::printf(
+      "%s threshold %.2f  margin %.2f  min_steps %d   SR %6.2f  OSR %6.2f  SPL %6.2f  NE "
+      "%5.2f  fired %d  corrected %d  broken %d\n",
+      mark, static_cast<double>(s.trigger.threshold), static_cast<double>(s.trigger.margin),
+      s.trigger.min_steps, 100 * s.summary.success, 100 * s.summary.oracle_success,
+      100 * s.summary.spl, s.summary.ne, s.fired, s.corrected, s.broken);
 }
 
 void add_tune_command(CLI::App* parent) {
   auto* cmd = parent->add_subcommand(
-      "tune", "Choose the trigger by a grid search on a split's collection and write it into the head");
+      "tune",
+      "Choose the trigger by a grid search on a split's collection and write it into the head");
   auto head_path = std::make_shared<std::string>();
   auto dirs = std::make_shared<std::vector<std::string>>();
   auto grid = std::make_shared<stop::TriggerGrid>();
@@ -157,18 +169,24 @@ void add_tune_command(CLI::App* parent) {
   cmd->add_option("--collection", *dirs,
                   "the backbone's own rollouts on the tuning split (not the one you report)")
       ->required();
-  cmd->add_option("--thresholds", grid->thresholds, "threshold grid")->delimiter(',')->capture_default_str();
+  cmd->add_option("--thresholds", grid->thresholds, "threshold grid")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->add_option("--margins", grid->margins, "margin grid")->delimiter(',')->capture_default_str();
-  cmd->add_option("--min-steps", grid->min_steps, "min_steps grid")->delimiter(',')->capture_default_str();
+  cmd->add_option("--min-steps", grid->min_steps, "min_steps grid")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->add_option("--out", *out, "write the tuned head here (default: over --head)");
   cmd->add_option("--table", *table, "write every grid cell's figures here (CSV)");
   cmd->add_flag("--report-only", *report_only,
                 "write no head: e.g. the upper bound of tuning on the reported split itself");
   cmd->callback([head_path, dirs, grid, out, table, report_only] {
     for (float v : grid->thresholds)
-      if (!(v >= 0 && v <= 1)) throw Error("--thresholds: found " + std::to_string(v) + ", expected 0..1");
+      if (!(v >= 0 && v <= 1))
+        throw Error("--thresholds: found " + std::to_string(v) + ", expected 0..1");
     for (float v : grid->margins)
-      if (!(v >= 0 && v <= 1)) throw Error("--margins: found " + std::to_string(v) + ", expected 0..1");
+      if (!(v >= 0 && v <= 1))
+        throw Error("--margins: found " + std::to_string(v) + ", expected 0..1");
     for (int v : grid->min_steps)
       if (v < 0) throw Error("--min-steps: found " + std::to_string(v) + ", expected >= 0");
     if (grid->thresholds.empty() || grid->margins.empty() || grid->min_steps.empty())
@@ -181,18 +199,20 @@ void add_tune_command(CLI::App* parent) {
     const stop::TriggerScore& best = stop::best_trigger(scores);
     int successes = 0;
     for (const auto& e : collection.episodes()) successes += e.result.success;
-    std::printf("%s on %s: %zu episodes, SR without the head %.2f %%\n", head_path->c_str(),
-                collection.where().c_str(), collection.episodes().size(),
-                100.0 * successes / static_cast<double>(std::max<size_t>(1, collection.episodes().size())));
+    std::printf(
+        "%s on %s: %zu episodes, SR without the head %.2f %%\n", head_path->c_str(),
+        collection.where().c_str(), collection.episodes().size(),
+        100.0 * successes / static_cast<double>(std::max<size_t>(1, collection.episodes().size())));
     for (const auto& s : scores) print_score(s, &s == &best ? "*" : " ");
     if (!table->empty()) {
       std::string csv = "threshold,margin,min_steps,sr,osr,spl,ne,fired,corrected,broken\n";
       char line[256];
       for (const auto& s : scores) {
         std::snprintf(line, sizeof(line), "%.3f,%.3f,%d,%.4f,%.4f,%.4f,%.4f,%d,%d,%d\n",
-                      static_cast<double>(s.trigger.threshold), static_cast<double>(s.trigger.margin),
-                      s.trigger.min_steps, 100 * s.summary.success, 100 * s.summary.oracle_success,
-                      100 * s.summary.spl, s.summary.ne, s.fired, s.corrected, s.broken);
+                      static_cast<double>(s.trigger.threshold),
+                      static_cast<double>(s.trigger.margin), s.trigger.min_steps,
+                      100 * s.summary.success, 100 * s.summary.oracle_success, 100 * s.summary.spl,
+                      s.summary.ne, s.fired, s.corrected, s.broken);
         csv += line;
       }
       write_file_atomic(*table, csv);
@@ -233,7 +253,8 @@ void add_replay_command(CLI::App* parent) {
                   "write per episode the decisions' steps, ranks, targets and distances, and where "
                   "the trigger fired (JSON lines)");
   cmd->add_option("--collection", *dirs, "the backbone's own rollouts on the split")->required();
-  cmd->add_option("--out", *out, "results.jsonl and summary.json, as `eval` writes them")->required();
+  cmd->add_option("--out", *out, "results.jsonl and summary.json, as `eval` writes them")
+      ->required();
   cmd->add_option("--stop-threshold", *threshold, "trigger threshold (default: the head file's)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--stop-margin", *margin, "trigger margin (default: the head file's)")
@@ -288,15 +309,17 @@ void add_replay_command(CLI::App* parent) {
     eval::write_maybe_gzip(*out + "/summary.json", eval::summary_to_json(summary) + "\n");
     eval::print_summary_table(stdout, summary);
     if (head)
-      std::printf("stop head %s (threshold %.2f margin %.2f min_steps %d) ended %d of %zu episodes\n",
-                  head->path().c_str(), static_cast<double>(trigger.threshold),
-                  static_cast<double>(trigger.margin), trigger.min_steps, fired, results.size());
+      std::printf(
+          "stop head %s (threshold %.2f margin %.2f min_steps %d) ended %d of %zu episodes\n",
+          head->path().c_str(), static_cast<double>(trigger.threshold),
+          static_cast<double>(trigger.margin), trigger.min_steps, fired, results.size());
   });
 }
 
 void add_init_command(CLI::App* parent) {
   auto* cmd = parent->add_subcommand(
-      "init", "A stop head with seeded initial weights for a backbone's widths (sizes, cost benches)");
+      "init",
+      "A stop head with seeded initial weights for a backbone's widths (sizes, cost benches)");
   auto kind = std::make_shared<std::string>();
   auto model = std::make_shared<std::string>();
   auto vision = std::make_shared<std::string>();
@@ -320,14 +343,16 @@ void add_init_command(CLI::App* parent) {
     } else if (!shape->empty()) {
       throw Error("--shape: found '" + *shape + "', expected streamvln-8b");
     } else {
-      if (model->empty() || vision->empty()) throw Error("--model and --vision (or --shape) are required");
+      if (model->empty() || vision->empty())
+        throw Error("--model and --vision (or --shape) are required");
       const LlmConfig l = read_llm_config(GgufFile(*model));
       llm_width = static_cast<int>(l.n_embd);
       layers = static_cast<int>(l.n_layer);
       tower = static_cast<int>(read_vision_config(GgufFile(*vision)).width);
     }
     const int layer = *tap > 0 ? *tap : stop::default_head_tap_layer(layers);
-    stop::HeadConfig c = stop::default_head_config(stop::parse_kind(*kind, "--kind"), llm_width, tower, layer);
+    stop::HeadConfig c =
+        stop::default_head_config(stop::parse_kind(*kind, "--kind"), llm_width, tower, layer);
     c.training = "{\"init\": {\"seed\": " + std::to_string(*seed) + "}}";
     stop::write_head_file(*out, {c, stop::initial_weights(c, *seed)});
     std::fputs(stop::describe_head_file(*out).c_str(), stdout);
@@ -337,7 +362,8 @@ void add_init_command(CLI::App* parent) {
 }  // namespace
 
 void add_stop_head_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("stop-head", "Stop heads (LATTE and the paper's other candidates)");
+  auto* cmd =
+      app.add_subcommand("stop-head", "Stop heads (LATTE and the paper's other candidates)");
   cmd->require_subcommand(1);
   add_collect_command(cmd);
   add_train_command(cmd);

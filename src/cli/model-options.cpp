@@ -199,11 +199,12 @@ LoadedBackbone load_models(const ModelArgs& a) {
 }
 
 nlohmann::json backbone_record(const ModelArgs& a, const LoadedBackbone& b) {
-  nlohmann::json record = {{"model", a.model},
-                           {"vision", a.vision},
-                           {"strategy", a.strategy},
-                           {"decoding", decoding_summary(b.driver->options())},
-                           {"stop_head", stop_head_summary(b.stop_head.get(), b.driver->options())}};
+  nlohmann::json record = {
+      {"model", a.model},
+      {"vision", a.vision},
+      {"strategy", a.strategy},
+      {"decoding", decoding_summary(b.driver->options())},
+      {"stop_head", stop_head_summary(b.stop_head.get(), b.driver->options())}};
   return record;
 }
 

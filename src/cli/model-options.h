@@ -7,9 +7,9 @@
 #include "sim/camera.h"
 
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 #include <limits>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 

@@ -55,7 +55,8 @@ nlohmann::json driver_options_json(const DriverOptions& o) {
         {"min_kept_fraction", o.prune.min_kept_fraction},
         {"max_depth_m", o.prune.max_depth_m}}}};
   if (o.stop_trigger)
-    j["stop_trigger"] = {o.stop_trigger->threshold, o.stop_trigger->margin, o.stop_trigger->min_steps};
+    j["stop_trigger"] = {o.stop_trigger->threshold, o.stop_trigger->margin,
+                         o.stop_trigger->min_steps};
   return j;
 }
 

@@ -73,7 +73,7 @@ class StreamVlnDriver final : public Driver {
   int head_tap_index_ = -1;  // the head's layer among llm_.tap_layers()
   std::unique_ptr<StopHead::Episode> stop_episode_;
   stop::TriggerState trigger_state_{StopTrigger{}};
-  bool stop_head_fired_ = false;  // this episode's: the head ends an episode once
+  bool stop_head_fired_ = false;            // this episode's: the head ends an episode once
   std::vector<float> instruction_feature_;  // for a head that reads the instruction
 };
 
@@ -176,7 +176,7 @@ StepResult StreamVlnDriver::step(const Observation& observation) {
 }
 
 const std::vector<float>& StreamVlnDriver::embedding_of(int step, StepResult& result,
-                                                       std::vector<float>* tower_mean) {
+                                                        std::vector<float>* tower_mean) {
   CachedFrame* frame = frames_.find(step);
   if (!frame) throw Error("driver: frame of step " + std::to_string(step) + " is not cached");
   // A call's frame enters the cache at its own step, so it is never encoded before its call.
@@ -222,9 +222,8 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
   if (!window_open_) {
     result.window_start = true;
     auto memory = step > 0 ? memory_blocks(step, result) : std::vector<std::vector<float>>{};
-    segments =
-        window_first_turn(instruction_, step > 0, memory, embedding_of(step, result, tower_mean),
-                          tap, phrase);
+    segments = window_first_turn(instruction_, step > 0, memory,
+                                 embedding_of(step, result, tower_mean), tap, phrase);
     if (fast()) {
       // Keep the longest cached prefix of the first text segment; it is the same tokens at
       // the same positions, so reusing it changes nothing but the time.
@@ -265,7 +264,8 @@ bool StreamVlnDriver::rank_decision(StepResult& result) {
   if (!stop_episode_) return false;
   const auto start = Clock::now();
   StopHeadInputs inputs;
-  if (head_tap_index_ >= 0) inputs.hidden = result.features.at(static_cast<size_t>(head_tap_index_)).data();
+  if (head_tap_index_ >= 0)
+    inputs.hidden = result.features.at(static_cast<size_t>(head_tap_index_)).data();
   if (stop_head_->vision_width() > 0) inputs.vision = result.vision_feature.data();
   if (stop_head_->instruction_width() > 0) inputs.instruction = instruction_feature_.data();
   result.stop_rank = stop_episode_->rank(inputs);

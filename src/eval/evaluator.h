@@ -75,8 +75,8 @@ int run_eval_command(const EvalOptions& options, const AgentFactory& make_agent)
 // One episode in closed loop (also used by `record`); fills the trajectory for maps.
 struct EpisodeRun {
   EpisodeResult result;
-  std::vector<Point3> positions;  // start, then after every action
-  std::vector<double> distances;  // geodesic distance to the goal at each position
+  std::vector<Point3> positions;     // start, then after every action
+  std::vector<double> distances;     // geodesic distance to the goal at each position
   std::vector<int> collision_steps;  // the steps whose action collided (and slid)
 };
 EpisodeRun run_episode(const Episode& episode, const std::vector<Point3>& gt_locations,

@@ -42,8 +42,8 @@ namespace {
 // State the eval callback reads: which tensors to copy and which rows of this ubatch, and
 // whether to take the final-norm rows and stop before llama.cpp's output head.
 struct Tap {
-  std::vector<std::string> tensor_names;  // "l_out-N", one per tap layer
-  std::vector<int> rows;                  // rows of the current ubatch to copy
+  std::vector<std::string> tensor_names;             // "l_out-N", one per tap layer
+  std::vector<int> rows;                             // rows of the current ubatch to copy
   std::vector<std::vector<float>>* sinks = nullptr;  // one per tensor name
   int n_embd = 0;
   double ms = 0;
@@ -125,7 +125,7 @@ class LlamaLanguageModel final : public LanguageModel {
   size_t n_vocab_ = 0;
   std::vector<int> tap_layers_;
   mutable std::unique_ptr<GgufFile> table_file_;  // embed_tokens' reader, opened on first use
-  std::vector<float> logit_rows_;  // kept rows of the last decode, n_vocab_ each
+  std::vector<float> logit_rows_;                 // kept rows of the last decode, n_vocab_ each
   Tap tap_;
   bool head_on_cpu_ = true;
   bool repack_weights_ = true;
@@ -148,8 +148,8 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   for (size_t i = 0; i < options.tap_layers.size(); ++i) {
     const int layer = options.tap_layers[i];
     if (layer < 1 || layer > static_cast<int>(n_layer) - 1)
-      throw Error(path + ": tap layer " + std::to_string(layer) +
-                  " is out of range: expected 1.." + std::to_string(static_cast<int>(n_layer) - 1) +
+      throw Error(path + ": tap layer " + std::to_string(layer) + " is out of range: expected 1.." +
+                  std::to_string(static_cast<int>(n_layer) - 1) +
                   " (Hugging Face hidden_states index; the last layer's rows are trimmed)");
     if (std::find(options.tap_layers.begin(), options.tap_layers.begin() + i, layer) !=
         options.tap_layers.begin() + i)

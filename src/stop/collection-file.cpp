@@ -34,7 +34,8 @@ const json& member(const json& j, const char* key, const std::string& where) {
 
 std::string text(const json& j, const char* key, const std::string& where) {
   const json& v = member(j, key, where);
-  if (!v.is_string()) throw Error(where + ": field '" + key + "': found " + v.dump() + ", expected a string");
+  if (!v.is_string())
+    throw Error(where + ": field '" + key + "': found " + v.dump() + ", expected a string");
   return v.get<std::string>();
 }
 
@@ -159,8 +160,9 @@ json CollectionMeta::to_json() const {
 
 CollectionMeta CollectionMeta::from_json(const json& j, const std::string& where) {
   if (integer(j, "format_version", where) != kFormatVersion)
-    throw Error(where + ": field 'format_version': found " + member(j, "format_version", where).dump() +
-                ", expected " + std::to_string(kFormatVersion));
+    throw Error(where + ": field 'format_version': found " +
+                member(j, "format_version", where).dump() + ", expected " +
+                std::to_string(kFormatVersion));
   CollectionMeta m;
   m.source = text(j, "source", where);
   if (m.source != "own" && m.source != "expert")
@@ -230,7 +232,8 @@ CollectedEpisode episode_from_json(const json& j, const std::string& where) {
   e.position_distances = numbers(j, "position_distances", where);
   for (const json& s : array(j, "collision_steps", where)) {
     if (!s.is_number_integer() || s.get<int64_t>() < 0 || s.get<int64_t>() > 100000)
-      throw Error(where + ": field 'collision_steps': found " + s.dump() + ", expected step indices");
+      throw Error(where + ": field 'collision_steps': found " + s.dump() +
+                  ", expected step indices");
     e.collision_steps.push_back(s.get<int>());
   }
   e.gt_locations = points(j, "gt_locations", where);
@@ -249,7 +252,8 @@ CollectedEpisode episode_from_json(const json& j, const std::string& where) {
     throw Error(where + ": decision at step " + std::to_string(e.decision_steps.back()) +
                 " beyond the trajectory's " + std::to_string(e.positions.size()) + " positions");
   for (double d : e.distances)
-    if (d < 0) throw Error(where + ": field 'distances': found " + std::to_string(d) + ", expected >= 0");
+    if (d < 0)
+      throw Error(where + ": field 'distances': found " + std::to_string(d) + ", expected >= 0");
   if (e.result.episode_id != e.episode_id)
     throw Error(where + ": result of episode " + std::to_string(e.result.episode_id) +
                 ", expected " + std::to_string(e.episode_id));
@@ -258,7 +262,8 @@ CollectedEpisode episode_from_json(const json& j, const std::string& where) {
 
 CollectionWriter::CollectionWriter(const std::string& dir, const std::string& suffix,
                                    const CollectionMeta& meta)
-    : meta_(meta), episodes_path_(episodes_path(dir, suffix)),
+    : meta_(meta),
+      episodes_path_(episodes_path(dir, suffix)),
       features_path_(features_path(dir, suffix)) {
   make_directories(dir);
   eval::check_or_write_run_file(meta_path(dir, suffix), meta.to_json());
@@ -309,7 +314,8 @@ std::vector<float> episode_targets(const CollectedEpisode& e) {
 std::vector<std::string> collection_shards(const std::string& dir) {
   std::vector<std::string> suffixes;
   DIR* d = ::opendir(dir.c_str());
-  if (!d) throw Error(dir + ": cannot open the collection directory (" + std::strerror(errno) + ")");
+  if (!d)
+    throw Error(dir + ": cannot open the collection directory (" + std::strerror(errno) + ")");
   while (const dirent* entry = ::readdir(d)) {
     const std::string name = entry->d_name;
     if (name.size() >= 14 && name.compare(0, 8, "episodes") == 0 &&
@@ -404,9 +410,9 @@ const float* Collection::decision(size_t episode, size_t k) const {
 int Collection::hidden_offset(int layer) const {
   const auto it = std::find(meta_.tap_layers.begin(), meta_.tap_layers.end(), layer);
   if (it == meta_.tap_layers.end())
-    throw Error(where_ + ": no features of layer " + std::to_string(layer) + " (collected: " +
-                json(meta_.tap_layers).dump() + "); collect again with --tap-layer " +
-                std::to_string(layer));
+    throw Error(where_ + ": no features of layer " + std::to_string(layer) +
+                " (collected: " + json(meta_.tap_layers).dump() +
+                "); collect again with --tap-layer " + std::to_string(layer));
   return static_cast<int>(it - meta_.tap_layers.begin()) * meta_.llm_width;
 }
 

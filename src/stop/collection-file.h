@@ -44,13 +44,13 @@ struct CollectedEpisode {
   std::string scene_id;
   uint64_t offset = 0;  // float index of its instruction row in the features file
   std::vector<int> decision_steps;
-  std::vector<double> distances;  // geodesic distance to the goal at each decision
-  std::vector<uint8_t> visible;   // the camera-height visibility test at each decision
-  std::vector<eval::Point3> positions;      // start, then after every action
-  std::vector<double> position_distances;   // geodesic distance at each position
-  std::vector<int> collision_steps;         // steps whose action collided
-  std::vector<eval::Point3> gt_locations;   // nDTW's reference
-  double geodesic_distance = 0;             // D0, for SPL
+  std::vector<double> distances;           // geodesic distance to the goal at each decision
+  std::vector<uint8_t> visible;            // the camera-height visibility test at each decision
+  std::vector<eval::Point3> positions;     // start, then after every action
+  std::vector<double> position_distances;  // geodesic distance at each position
+  std::vector<int> collision_steps;        // steps whose action collided
+  std::vector<eval::Point3> gt_locations;  // nDTW's reference
+  double geodesic_distance = 0;            // D0, for SPL
   double success_distance = 3.0;
   eval::EpisodeResult result;  // the episode as it ran (no stop head)
 
@@ -77,8 +77,8 @@ class CollectionWriter {
 };
 
 // Every shard of one or more collection directories, the features memory-mapped. All shards
-// must come from the same backbone and taps; an episode id may appear once per source. Shards of both
-// sources make meta().source "mixed" (training may join them; a replay needs "own").
+// must come from the same backbone and taps; an episode id may appear once per source. Shards of
+// both sources make meta().source "mixed" (training may join them; a replay needs "own").
 class Collection {
  public:
   explicit Collection(const std::vector<std::string>& dirs);

@@ -22,7 +22,8 @@ class CollectingAgent final : public eval::Agent {
  public:
   CollectingAgent(Driver& driver, const LanguageModel& llm, bool expert_drives,
                   const sim::FollowerConfig& expert)
-      : driver_(driver), llm_(llm),
+      : driver_(driver),
+        llm_(llm),
         expert_(expert_drives ? eval::make_expert_agent(expert) : nullptr) {}
 
   void reset(const eval::EpisodeContext& context) override {
@@ -39,8 +40,9 @@ class CollectingAgent final : public eval::Agent {
     const StepResult result = driver_.step(observation);
     if (result.generated) {
       if (result.features.empty() || result.vision_feature.empty())
-        throw Error("stop-head collect: the driver returned no features (tap layers and vision "
-                    "features must be on)");
+        throw Error(
+            "stop-head collect: the driver returned no features (tap layers and vision "
+            "features must be on)");
       record_.decision_steps.push_back(step_);
       record_.distances.push_back(environment_->distance_to_goal());
       record_.visible.push_back(goal_in_sight(observation, goal_) ? 1 : 0);

@@ -29,8 +29,8 @@ bool goal_in_sight(const Observation& obs, const std::array<double, 3>& goal, do
   float seen = 0;
   bool valid = false;
   for (int v : {lower, upper}) {
-    const float d = obs.depth.metres[static_cast<size_t>(v) * static_cast<size_t>(w) +
-                                     static_cast<size_t>(u)];
+    const float d =
+        obs.depth.metres[static_cast<size_t>(v) * static_cast<size_t>(w) + static_cast<size_t>(u)];
     if (std::isfinite(d) && d > 0) {
       seen = std::max(seen, d);
       valid = true;

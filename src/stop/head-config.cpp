@@ -8,8 +8,8 @@ namespace {
 
 constexpr int kMaxWidth = 1 << 16;
 
-void require(bool ok, const std::string& where, const std::string& field,
-             const std::string& found, const std::string& expected) {
+void require(bool ok, const std::string& where, const std::string& field, const std::string& found,
+             const std::string& expected) {
   if (!ok) throw Error(where + ": " + field + ": found " + found + ", expected " + expected);
 }
 
@@ -80,13 +80,14 @@ HeadConfig default_head_config(HeadKind kind, int llm_width, int tower_width, in
 
 void validate_head_config(const HeadConfig& c, const std::string& where) {
   const auto width_ok = [](int w) { return w >= 1 && w <= kMaxWidth; };
-  require(!c.reads_hidden() || width_ok(c.hidden_width), where, "hidden_width",
-          str(c.hidden_width), "1.." + str(kMaxWidth) + " for a " + kind_name(c.kind) + " head");
+  require(!c.reads_hidden() || width_ok(c.hidden_width), where, "hidden_width", str(c.hidden_width),
+          "1.." + str(kMaxWidth) + " for a " + kind_name(c.kind) + " head");
   require(c.reads_hidden() ? c.tap_layer >= 1 : c.tap_layer == -1, where, "tap_layer",
           str(c.tap_layer),
-          c.reads_hidden() ? std::string(">= 1") : std::string("-1 (a head that reads no hidden state)"));
-  require(!c.reads_vision() || width_ok(c.vision_width), where, "vision_width",
-          str(c.vision_width), "1.." + str(kMaxWidth) + " for a " + kind_name(c.kind) + " head");
+          c.reads_hidden() ? std::string(">= 1")
+                           : std::string("-1 (a head that reads no hidden state)"));
+  require(!c.reads_vision() || width_ok(c.vision_width), where, "vision_width", str(c.vision_width),
+          "1.." + str(kMaxWidth) + " for a " + kind_name(c.kind) + " head");
   require(!c.reads_instruction() || width_ok(c.instruction_width), where, "instruction_width",
           str(c.instruction_width),
           "1.." + str(kMaxWidth) + " for a " + kind_name(c.kind) + " head");
@@ -137,12 +138,14 @@ void check_widths(const std::string& where, int hidden, int tap_layer, int visio
     mismatch("hidden_width", hidden, std::to_string(llm_width) + " (the LLM's embedding_length)");
   if (hidden > 0 && tap_layer > llm_layers - 1)
     mismatch("tap_layer", tap_layer,
-             "1.." + std::to_string(llm_layers - 1) + " (the LLM has " + std::to_string(llm_layers) +
-                 " layers)");
+             "1.." + std::to_string(llm_layers - 1) + " (the LLM has " +
+                 std::to_string(llm_layers) + " layers)");
   if (vision > 0 && vision != tower_width)
-    mismatch("vision_width", vision, std::to_string(tower_width) + " (the vision tower's embedding_length)");
+    mismatch("vision_width", vision,
+             std::to_string(tower_width) + " (the vision tower's embedding_length)");
   if (instruction > 0 && instruction != llm_width)
-    mismatch("instruction_width", instruction, std::to_string(llm_width) + " (the LLM's embedding_length)");
+    mismatch("instruction_width", instruction,
+             std::to_string(llm_width) + " (the LLM's embedding_length)");
 }
 
 }  // namespace
@@ -150,8 +153,8 @@ void check_widths(const std::string& where, int hidden, int tap_layer, int visio
 void check_head_fits(const HeadConfig& c, const std::string& where, int llm_width, int llm_layers,
                      int tower_width) {
   check_widths(where, c.reads_hidden() ? c.hidden_width : 0, c.tap_layer,
-               c.reads_vision() ? c.vision_width : 0, c.reads_instruction() ? c.instruction_width : 0,
-               llm_width, llm_layers, tower_width);
+               c.reads_vision() ? c.vision_width : 0,
+               c.reads_instruction() ? c.instruction_width : 0, llm_width, llm_layers, tower_width);
 }
 
 void check_head_fits(const StopHead& h, const std::string& where, int llm_width, int llm_layers,

@@ -14,7 +14,8 @@ namespace edgevln::stop {
 // The paper's seven candidates are five architectures: the two vision MLPs differ by loss
 // only, the two hidden-state MLPs by tap layer.
 enum class HeadKind { MlpVision, MlpConcat, MlpFilm, MlpHidden, Latte };
-const char* kind_name(HeadKind kind);  // "mlp-vision", "mlp-concat", "mlp-film", "mlp-hidden", "latte"
+const char* kind_name(
+    HeadKind kind);  // "mlp-vision", "mlp-concat", "mlp-film", "mlp-hidden", "latte"
 // Throws naming `where` for an unknown name.
 HeadKind parse_kind(const std::string& name, const std::string& where);
 inline constexpr const char* kKindNames = "mlp-vision | mlp-concat | mlp-film | mlp-hidden | latte";
@@ -30,8 +31,8 @@ struct LatteShape {
   int layers = 2;
   int heads = 4;
   int ffn = 512;
-  int buffer = 256;   // decisions attended to (and learned positions)
-  int average = 16;   // decisions in the moving average of the input
+  int buffer = 256;  // decisions attended to (and learned positions)
+  int average = 16;  // decisions in the moving average of the input
 };
 
 struct HeadConfig {

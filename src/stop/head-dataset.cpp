@@ -132,8 +132,9 @@ EpisodeSplit split_episodes(std::vector<HeadEpisode> episodes, uint64_t seed, do
   const auto n_test = static_cast<size_t>(std::llround(test_fraction * static_cast<double>(n)));
   std::map<int64_t, int> part_of;  // 0 train, 1 val, 2 test
   for (size_t i = 0; i < n; ++i) part_of[ids[i]] = i < n_val ? 1 : i < n_val + n_test ? 2 : 0;
-  std::stable_sort(episodes.begin(), episodes.end(),
-                   [](const HeadEpisode& a, const HeadEpisode& b) { return a.episode_id < b.episode_id; });
+  std::stable_sort(
+      episodes.begin(), episodes.end(),
+      [](const HeadEpisode& a, const HeadEpisode& b) { return a.episode_id < b.episode_id; });
   EpisodeSplit split;
   for (auto& e : episodes) {
     const int part = part_of[e.episode_id];
@@ -211,7 +212,8 @@ HeadBatch sequence_batch(const HeadConfig& c, const HeadWeights& w,
     row += e.decisions;
   }
   b.real_rows = row;
-  for (int q = row; q < graph_rows; ++q) b.mask[static_cast<size_t>(q) * n + static_cast<size_t>(q)] = 0.0f;
+  for (int q = row; q < graph_rows; ++q)
+    b.mask[static_cast<size_t>(q) * n + static_cast<size_t>(q)] = 0.0f;
   return b;
 }
 

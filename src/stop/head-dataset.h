@@ -41,12 +41,12 @@ void fit_standardisation(const HeadConfig& config, const std::vector<HeadEpisode
 
 // One step's rows: inputs as build_head_graph reads them, standardised with `weights`.
 struct HeadBatch {
-  int rows = 0;                                 // the graph's rows (padding included)
+  int rows = 0;  // the graph's rows (padding included)
   int real_rows = 0;
-  std::vector<std::vector<float>> inputs;       // per graph_input_widths(): rows x width
-  std::vector<float> targets, row_weights;      // per row
-  std::vector<int32_t> positions;               // LATTE
-  std::vector<float> mask;                      // LATTE: rows x rows
+  std::vector<std::vector<float>> inputs;   // per graph_input_widths(): rows x width
+  std::vector<float> targets, row_weights;  // per row
+  std::vector<int32_t> positions;           // LATTE
+  std::vector<float> mask;                  // LATTE: rows x rows
 };
 
 struct RowRef {

@@ -89,8 +89,8 @@ HeadFile read_head_file(const std::string& path) {
     f.read_tensor_data(info, data.data());
     for (size_t i = 0; i < data.size(); ++i)
       if (!std::isfinite(data[i]))
-        throw Error(path + ": tensor '" + spec.name + "': element " + std::to_string(i) +
-                    " is " + std::to_string(data[i]) + ", expected a finite value");
+        throw Error(path + ": tensor '" + spec.name + "': element " + std::to_string(i) + " is " +
+                    std::to_string(data[i]) + ", expected a finite value");
     head.weights.tensors.push_back(std::move(data));
   }
   if (f.tensors().size() != head.weights.tensors.size())
@@ -219,7 +219,8 @@ std::string describe_head_file(const std::string& path) {
     out << "\n";
   }
   char size[128];
-  std::snprintf(size, sizeof(size), "  parameters: %lld trained (%.2f MB as F32), %lld with the "
+  std::snprintf(size, sizeof(size),
+                "  parameters: %lld trained (%.2f MB as F32), %lld with the "
                 "input statistics (%.2f MB)\n",
                 static_cast<long long>(trainable), static_cast<double>(trainable) * 4 / 1e6,
                 static_cast<long long>(all), static_cast<double>(all) * 4 / 1e6);

@@ -12,7 +12,8 @@ namespace {
 constexpr size_t kGraphNodes = 4096;
 
 ggml_tensor* input(ggml_context* ctx, ggml_type type, int64_t ne0, int64_t ne1, const char* name) {
-  ggml_tensor* t = ne1 > 0 ? ggml_new_tensor_2d(ctx, type, ne0, ne1) : ggml_new_tensor_1d(ctx, type, ne0);
+  ggml_tensor* t =
+      ne1 > 0 ? ggml_new_tensor_2d(ctx, type, ne0, ne1) : ggml_new_tensor_1d(ctx, type, ne0);
   ggml_set_name(t, name);
   ggml_set_input(t);
   return t;
@@ -33,8 +34,7 @@ ggml_tensor* layer_norm(ggml_context* ctx, const HeadParameters& p, const std::s
                   p.tensor(name + ".bias"));
 }
 
-ggml_tensor* mlp_logits(ggml_context* ctx, const HeadParameters& p, const HeadGraph& g,
-                        int rows) {
+ggml_tensor* mlp_logits(ggml_context* ctx, const HeadParameters& p, const HeadGraph& g, int rows) {
   const HeadConfig& c = p.config();
   ggml_tensor* x = nullptr;
   switch (c.kind) {
@@ -47,8 +47,8 @@ ggml_tensor* mlp_logits(ggml_context* ctx, const HeadParameters& p, const HeadGr
       ggml_tensor* film = affine(ctx, p, "film", g.inputs[1]);  // [2V, rows]
       const int64_t v = c.vision_width;
       ggml_tensor* gamma = ggml_cont(ctx, ggml_view_2d(ctx, film, v, rows, film->nb[1], 0));
-      ggml_tensor* beta = ggml_cont(
-          ctx, ggml_view_2d(ctx, film, v, rows, film->nb[1], static_cast<size_t>(v) * sizeof(float)));
+      ggml_tensor* beta = ggml_cont(ctx, ggml_view_2d(ctx, film, v, rows, film->nb[1],
+                                                      static_cast<size_t>(v) * sizeof(float)));
       x = ggml_add(ctx, ggml_add(ctx, g.inputs[0], ggml_mul(ctx, g.inputs[0], gamma)), beta);
       break;
     }
@@ -75,8 +75,8 @@ ggml_tensor* latte_logits(ggml_context* ctx, const HeadParameters& p, const Head
     ggml_tensor* a = layer_norm(ctx, p, blk + ".ln1", h, c.layer_norm_eps);
     ggml_tensor* qkv = affine(ctx, p, blk + ".attn_qkv", a);  // [3W, rows]
     const auto part = [&](int k) {
-      ggml_tensor* v = ggml_view_2d(ctx, qkv, w, rows, qkv->nb[1],
-                                    static_cast<size_t>(k * w) * sizeof(float));
+      ggml_tensor* v =
+          ggml_view_2d(ctx, qkv, w, rows, qkv->nb[1], static_cast<size_t>(k * w) * sizeof(float));
       return ggml_reshape_3d(ctx, ggml_cont(ctx, v), head_dim, heads, rows);
     };
     ggml_tensor* q = ggml_cont(ctx, ggml_permute(ctx, part(0), 0, 2, 1, 3));    // [hd, rows, H]
@@ -87,7 +87,9 @@ ggml_tensor* latte_logits(ggml_context* ctx, const HeadParameters& p, const Head
     ggml_tensor* merged = ggml_cont_2d(ctx, ggml_permute(ctx, kqv, 0, 2, 1, 3), w, rows);
     h = ggml_add(ctx, h, affine(ctx, p, blk + ".attn_out", merged));
     a = layer_norm(ctx, p, blk + ".ln2", h, c.layer_norm_eps);
-    h = ggml_add(ctx, h, affine(ctx, p, blk + ".ffn_down", ggml_relu(ctx, affine(ctx, p, blk + ".ffn_up", a))));
+    h = ggml_add(
+        ctx, h,
+        affine(ctx, p, blk + ".ffn_down", ggml_relu(ctx, affine(ctx, p, blk + ".ffn_up", a))));
   }
   return affine(ctx, p, "latte.out", layer_norm(ctx, p, "latte.out_norm", h, c.layer_norm_eps));
 }
@@ -138,8 +140,8 @@ HeadWeights HeadParameters::weights() const {
 
 void HeadParameters::set(const HeadWeights& weights) {
   if (weights.tensors.size() != all_.size())
-    throw Error("stop head: " + std::to_string(weights.tensors.size()) + " weight tensors, expected " +
-                std::to_string(all_.size()));
+    throw Error("stop head: " + std::to_string(weights.tensors.size()) +
+                " weight tensors, expected " + std::to_string(all_.size()));
   for (size_t i = 0; i < all_.size(); ++i) {
     if (weights.tensors[i].size() != static_cast<size_t>(ggml_nelements(all_[i])))
       throw Error(std::string("stop head: tensor '") + all_[i]->name + "' has the wrong size");
@@ -174,13 +176,15 @@ HeadGraph build_head_graph(const HeadParameters& p, int rows, bool backward) {
   if (backward)
     for (ggml_tensor* t : p.trainable()) ggml_set_param(t);
 
-  ggml_tensor* z = c.kind == HeadKind::Latte ? latte_logits(ctx, p, g, rows) : mlp_logits(ctx, p, g, rows);
+  ggml_tensor* z =
+      c.kind == HeadKind::Latte ? latte_logits(ctx, p, g, rows) : mlp_logits(ctx, p, g, rows);
   g.ranks = ggml_exp(ctx, ggml_sub(ctx, z, ggml_softplus(ctx, z)));  // sigmoid, differentiable
   ggml_set_output(g.ranks);
   ggml_tensor* d = ggml_sub(ctx, g.ranks, g.targets);
   ggml_tensor* per_row = ggml_sqr(ctx, d);
   if (c.loss == Loss::AsymmetricMse)  // a rank above its target costs `asymmetry` times more
-    per_row = ggml_add(ctx, per_row, ggml_scale(ctx, ggml_sqr(ctx, ggml_relu(ctx, d)), c.asymmetry - 1.0f));
+    per_row = ggml_add(ctx, per_row,
+                       ggml_scale(ctx, ggml_sqr(ctx, ggml_relu(ctx, d)), c.asymmetry - 1.0f));
   g.loss = ggml_sum(ctx, ggml_mul(ctx, per_row, g.row_weights));
   ggml_set_output(g.loss);
   ggml_build_forward_expand(g.graph, g.loss);

@@ -48,13 +48,13 @@ std::vector<int> graph_input_widths(const HeadConfig& config);
 struct HeadGraph {
   ggml_context* ctx = nullptr;
   ggml_cgraph* graph = nullptr;
-  std::vector<ggml_tensor*> inputs;  // [graph_input_widths()[i], rows] each
-  ggml_tensor* targets = nullptr;    // [1, rows]
+  std::vector<ggml_tensor*> inputs;    // [graph_input_widths()[i], rows] each
+  ggml_tensor* targets = nullptr;      // [1, rows]
   ggml_tensor* row_weights = nullptr;  // [1, rows]
-  ggml_tensor* positions = nullptr;  // I32 [rows], LATTE
-  ggml_tensor* mask = nullptr;       // F32 [rows, rows], LATTE: 0 where row q may read row k
-  ggml_tensor* ranks = nullptr;      // [1, rows]
-  ggml_tensor* loss = nullptr;       // weighted sum over rows
+  ggml_tensor* positions = nullptr;    // I32 [rows], LATTE
+  ggml_tensor* mask = nullptr;         // F32 [rows, rows], LATTE: 0 where row q may read row k
+  ggml_tensor* ranks = nullptr;        // [1, rows]
+  ggml_tensor* loss = nullptr;         // weighted sum over rows
 };
 
 HeadGraph build_head_graph(const HeadParameters& params, int rows, bool backward);

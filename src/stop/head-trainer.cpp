@@ -80,7 +80,8 @@ void for_each_batch(const HeadConfig& c, const HeadWeights& w,
   for (const auto& batch : plan.episodes) {
     int rows = 0;
     for (size_t e : batch) rows += episodes[e].decisions;
-    fn(sequence_batch(c, w, episodes, batch, graph_rows, mean ? 1.0f / static_cast<float>(rows) : 1.0f));
+    fn(sequence_batch(c, w, episodes, batch, graph_rows,
+                      mean ? 1.0f / static_cast<float>(rows) : 1.0f));
   }
 }
 
@@ -113,8 +114,8 @@ int graph_rows(const HeadConfig& c, const std::vector<HeadEpisode>& episodes, in
 }
 
 // The mean loss over `episodes` with the computer's current weights.
-double mean_loss_of(HeadComputer& computer, const HeadConfig& c, const std::vector<HeadEpisode>& episodes,
-                    int batch_rows) {
+double mean_loss_of(HeadComputer& computer, const HeadConfig& c,
+                    const std::vector<HeadEpisode>& episodes, int batch_rows) {
   const HeadWeights w = computer.parameters().weights();
   const size_t units = c.kind == HeadKind::Latte ? episodes.size() : all_decisions(episodes).size();
   double sum = 0;
@@ -136,7 +137,9 @@ HeadComputer::HeadComputer(const HeadConfig& config, const HeadWeights& weights,
     backend_ = ggml_backend_cpu_init();
     if (!backend_) throw Error("stop head: cannot initialise ggml's CPU backend");
     ggml_backend_cpu_set_n_threads(
-        backend_, threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+        backend_, threads > 0
+                      ? threads
+                      : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
     forward_ = build_head_graph(params_, rows, false);
     forward_alloc_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
     bool allocated = ggml_gallocr_alloc_graph(forward_alloc_, forward_.graph);
@@ -146,7 +149,8 @@ HeadComputer::HeadComputer(const HeadConfig& config, const HeadWeights& weights,
       allocated = allocated && ggml_gallocr_alloc_graph(backward_alloc_, backward_.graph);
     }
     if (!allocated)
-      throw Error("stop head: cannot allocate the head's graphs of " + std::to_string(rows) + " rows");
+      throw Error("stop head: cannot allocate the head's graphs of " + std::to_string(rows) +
+                  " rows");
   } catch (...) {
     release();  // a throwing constructor runs no destructor
     throw;
@@ -174,9 +178,11 @@ void HeadComputer::fill(const HeadGraph& g, const HeadBatch& b) {
   for (size_t i = 0; i < g.inputs.size(); ++i)
     ggml_backend_tensor_set(g.inputs[i], b.inputs[i].data(), 0, b.inputs[i].size() * sizeof(float));
   ggml_backend_tensor_set(g.targets, b.targets.data(), 0, b.targets.size() * sizeof(float));
-  ggml_backend_tensor_set(g.row_weights, b.row_weights.data(), 0, b.row_weights.size() * sizeof(float));
+  ggml_backend_tensor_set(g.row_weights, b.row_weights.data(), 0,
+                          b.row_weights.size() * sizeof(float));
   if (g.positions) {
-    ggml_backend_tensor_set(g.positions, b.positions.data(), 0, b.positions.size() * sizeof(int32_t));
+    ggml_backend_tensor_set(g.positions, b.positions.data(), 0,
+                            b.positions.size() * sizeof(int32_t));
     ggml_backend_tensor_set(g.mask, b.mask.data(), 0, b.mask.size() * sizeof(float));
   }
 }
@@ -202,8 +208,8 @@ double HeadComputer::compute(const HeadBatch& batch, std::vector<float>* ranks,
   return loss;
 }
 
-double mean_loss(const HeadConfig& c, const HeadWeights& w, const std::vector<HeadEpisode>& episodes,
-                 int batch_rows, int threads) {
+double mean_loss(const HeadConfig& c, const HeadWeights& w,
+                 const std::vector<HeadEpisode>& episodes, int batch_rows, int threads) {
   HeadComputer computer(c, w, graph_rows(c, episodes, batch_rows), threads, /*trainable=*/false);
   return mean_loss_of(computer, c, episodes, batch_rows);
 }
@@ -263,7 +269,8 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
     report.train_decisions += static_cast<size_t>(e.decisions);
     for (float t : e.targets) positive += t > 0;
   }
-  report.positive_fraction = static_cast<double>(positive) / static_cast<double>(report.train_decisions);
+  report.positive_fraction =
+      static_cast<double>(positive) / static_cast<double>(report.train_decisions);
 
   HeadWeights weights = initial_weights(c, o.seed);
   fit_standardisation(c, split.train, weights);
@@ -286,7 +293,9 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
                                     {"epochs_since_best", 0}};
   if (eval::file_exists(checkpoint)) {
     counters = train::load_checkpoint(checkpoint, optimizer, kCheckpointKind, &extras);
-    if (counters.seed != o.seed) throw Error(checkpoint + ": seed " + std::to_string(counters.seed) + ", expected " + std::to_string(o.seed));
+    if (counters.seed != o.seed)
+      throw Error(checkpoint + ": seed " + std::to_string(counters.seed) + ", expected " +
+                  std::to_string(o.seed));
   }
   // Curve lines of epochs the checkpoint does not hold are redone.
   {
@@ -310,7 +319,10 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
                  {"source", m.source},
                  {"rollouts", o.rollouts},
                  {"seed", o.seed},
-                 {"episodes", {{"train", report.train_episodes}, {"val", report.val_episodes}, {"test", report.test_episodes}}},
+                 {"episodes",
+                  {{"train", report.train_episodes},
+                   {"val", report.val_episodes},
+                   {"test", report.test_episodes}}},
                  {"train_decisions", report.train_decisions},
                  {"positive_fraction", report.positive_fraction},
                  {"epochs", epochs},
@@ -326,7 +338,8 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
   while (counters.epoch < o.max_epochs && extras["epochs_since_best"] < o.patience) {
     const int64_t epoch = counters.epoch;
     const size_t units = c.kind == HeadKind::Latte ? split.train.size() : report.train_decisions;
-    const Plan plan = plan_batches(c, split.train, shuffled(units, epoch_seed(o.seed, epoch)), o.batch_rows);
+    const Plan plan =
+        plan_batches(c, split.train, shuffled(units, epoch_seed(o.seed, epoch)), o.batch_rows);
     double train_sum = 0;
     size_t train_rows = 0;
     const HeadWeights stats = computer.parameters().weights();  // the norm tensors never change
@@ -339,14 +352,20 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
     validation.parameters().set(now);
     const double val_loss = mean_loss_of(validation, c, split.val, o.batch_rows);
     if (!std::isfinite(val_loss))
-      throw Error(o.out_dir + ": the validation loss is not finite at epoch " + std::to_string(epoch) +
-                  " (training diverged): try a lower --lr");
+      throw Error(o.out_dir + ": the validation loss is not finite at epoch " +
+                  std::to_string(epoch) + " (training diverged): try a lower --lr");
     const double train_loss = train_sum / static_cast<double>(train_rows);
     const bool improved = val_loss < extras["best_val_loss"];
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const std::string line = json({{"epoch", epoch}, {"train_loss", train_loss}, {"val_loss", val_loss},
-                                   {"improved", improved}, {"steps", optimizer.steps()},
-                                   {"seconds", seconds}}).dump() + "\n";
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const std::string line = json({{"epoch", epoch},
+                                   {"train_loss", train_loss},
+                                   {"val_loss", val_loss},
+                                   {"improved", improved},
+                                   {"steps", optimizer.steps()},
+                                   {"seconds", seconds}})
+                                 .dump() +
+                             "\n";
     append_durably(curve, line.data(), line.size());
     if (improved) {
       extras["best_val_loss"] = val_loss;
@@ -362,15 +381,17 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
     counters.step = optimizer.steps();
     train::save_checkpoint(checkpoint, optimizer, counters, kCheckpointKind, extras);
     if (o.progress)
-      std::fprintf(stderr, "stop-head train %s: epoch %lld  train %.5f  val %.5f%s\n", kind_name(c.kind),
-                   static_cast<long long>(epoch), train_loss, val_loss, improved ? "  (best)" : "");
+      std::fprintf(stderr, "stop-head train %s: epoch %lld  train %.5f  val %.5f%s\n",
+                   kind_name(c.kind), static_cast<long long>(epoch), train_loss, val_loss,
+                   improved ? "  (best)" : "");
   }
   // The best epoch's head, its test loss and the whole run's provenance.
   HeadFile best = read_head_file(report.head_path);
   report.epochs = static_cast<int>(counters.epoch);
   report.best_epoch = static_cast<int>(extras["best_epoch"]);
   report.best_val_loss = extras["best_val_loss"];
-  report.test_loss = split.test.empty() ? 0.0 : mean_loss(c, best.weights, split.test, o.batch_rows, o.threads);
+  report.test_loss =
+      split.test.empty() ? 0.0 : mean_loss(c, best.weights, split.test, o.batch_rows, o.threads);
   best.config.training = provenance(report.epochs, report.test_loss);
   write_head_file(report.head_path, best);
   return report;

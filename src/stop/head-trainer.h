@@ -53,8 +53,8 @@ struct HeadTrainOptions {
   std::string rollouts = "successful";  // successful | all
   uint64_t seed = 0;
   int max_epochs = 60;
-  int patience = 8;          // epochs without a better validation loss before stopping
-  int batch_rows = 256;      // decisions per step (LATTE: whole episodes up to this many rows)
+  int patience = 8;      // epochs without a better validation loss before stopping
+  int batch_rows = 256;  // decisions per step (LATTE: whole episodes up to this many rows)
   train::AdamWOptions optimizer = {1e-3f, 0.9f, 0.999f, 1e-8f, 0.01f, 1.0f};
   double val_fraction = 0.1, test_fraction = 0.1;
   int threads = 1;

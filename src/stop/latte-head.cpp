@@ -24,7 +24,8 @@ struct LayerTensors {
 
 class LatteEpisode final : public StopHead::Episode {
  public:
-  explicit LatteEpisode(const HeadNetwork& network) : net_(network), shape_(network.config().latte) {
+  explicit LatteEpisode(const HeadNetwork& network)
+      : net_(network), shape_(network.config().latte) {
     const HeadConfig& c = net_.config();
     for (int b = 0; b < shape_.layers; ++b) {
       const std::string blk = "latte.blk." + std::to_string(b);
@@ -127,7 +128,7 @@ class LatteEpisode final : public StopHead::Episode {
   LatteShape shape_;
   std::vector<LayerTensors> layers_;
   std::vector<std::vector<float>> keys_, values_;  // per layer: buffer x width, ring by t
-  std::vector<std::vector<float>> history_;       // the last `average` raw hidden states
+  std::vector<std::vector<float>> history_;        // the last `average` raw hidden states
   int t_ = 0;                                      // decisions ranked so far
 };
 

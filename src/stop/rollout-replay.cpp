@@ -27,8 +27,9 @@ void require_same_backbone(const StopHead& head, const Collection& col) {
 std::vector<std::vector<float>> rank_episodes(const StopHead& head, const Collection& col) {
   const CollectionMeta& m = col.meta();
   if (m.source != "own")
-    throw Error(col.where() + ": source '" + m.source +
-                "': replaying a stop head needs the backbone's own rollouts (collect --source own)");
+    throw Error(
+        col.where() + ": source '" + m.source +
+        "': replaying a stop head needs the backbone's own rollouts (collect --source own)");
   check_head_fits(head, head.path(), m.llm_width, m.llm_layers, m.tower_width);
   const int hidden_at = head.tap_layer() >= 1 ? col.hidden_offset(head.tap_layer()) : 0;
   std::vector<std::vector<float>> ranks;

@@ -35,7 +35,7 @@ eval::EpisodeResult replay_episode(const CollectedEpisode& episode, int fired_de
 struct TriggerScore {
   StopTrigger trigger;
   eval::EvalSummary summary;
-  int fired = 0;               // episodes the head ended
+  int fired = 0;                  // episodes the head ended
   int corrected = 0, broken = 0;  // successes gained and lost against no head
 };
 

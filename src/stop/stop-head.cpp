@@ -24,7 +24,8 @@ class FileStopHead final : public StopHead {
 
   void check_backbone(const VisionEncoder& vision, const LanguageModel& llm) const override {
     const stop::HeadConfig& c = config();
-    stop::check_head_fits(*this, path_, llm.embedding_dim(), llm.layer_count(), vision.tower_width());
+    stop::check_head_fits(*this, path_, llm.embedding_dim(), llm.layer_count(),
+                          vision.tower_width());
     const auto& taps = llm.tap_layers();
     if (c.reads_hidden() && std::find(taps.begin(), taps.end(), c.tap_layer) == taps.end())
       throw Error(path_ + ": edgevln.stop_head.tap_layer: found " + std::to_string(c.tap_layer) +

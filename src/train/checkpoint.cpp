@@ -46,8 +46,7 @@ void save_checkpoint(const std::string& path, const AdamW& optimizer, const Trai
   GgufWriter writer(path);
   gguf_context* meta = writer.meta();
   writer.set_string(kKind, kind);
-  for (const auto& [name, value] : extras)
-    gguf_set_val_f64(meta, (kExtra + name).c_str(), value);
+  for (const auto& [name, value] : extras) gguf_set_val_f64(meta, (kExtra + name).c_str(), value);
   gguf_set_val_u64(meta, kSeed, c.seed);
   gguf_set_val_i64(meta, kStep, c.step);
   gguf_set_val_i64(meta, kEpoch, c.epoch);
@@ -73,8 +72,8 @@ void save_checkpoint(const std::string& path, const AdamW& optimizer, const Trai
   writer.finish();
 }
 
-TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer,
-                                 const std::string& kind, CheckpointExtras* extras) {
+TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer, const std::string& kind,
+                                 CheckpointExtras* extras) {
   if (optimizer.has_gradient())
     throw Error(path + ": cannot load a checkpoint with gradients pending");
   GgufFile file(path);
@@ -95,8 +94,8 @@ TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer,
   if (extras)
     for (const auto& [name, value] : *extras) {
       const std::string key = kExtra + name;
-      read_extras[name] = gguf_get_val_f64(
-          file.raw(), find_key(file, key.c_str(), GGUF_TYPE_FLOAT64, "an f64"));
+      read_extras[name] =
+          gguf_get_val_f64(file.raw(), find_key(file, key.c_str(), GGUF_TYPE_FLOAT64, "an f64"));
     }
   // Check every tensor before changing anything: a bad file leaves the trainer as it was.
   std::vector<const TensorInfo*> infos;

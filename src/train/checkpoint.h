@@ -29,7 +29,8 @@ using CheckpointExtras = std::map<std::string, double>;
 
 // Tensors: "<weight>", "<weight>.adam_m", "<weight>.adam_v" for every parameter.
 void save_checkpoint(const std::string& path, const AdamW& optimizer,
-                     const TrainingCounters& counters, const std::string& kind = kBackboneCheckpoint,
+                     const TrainingCounters& counters,
+                     const std::string& kind = kBackboneCheckpoint,
                      const CheckpointExtras& extras = {});
 // Checks the kind and every tensor's name and shape against the optimizer's parameters; fills
 // each key already in `extras` from the file.

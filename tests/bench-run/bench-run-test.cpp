@@ -50,8 +50,9 @@ TEST(Sweep, RejectsBadAxesByName) {
   axes.backbones = {make_backbone("f16")};
   auto bad = axes;
   bad.stop_heads = {"off", "on"};
-  EXPECT_NE(error_of([&] { expand_sweep(bad); })
-                .find("--stop-head: 'on' is neither off, a kind (mlp-vision"),
+  EXPECT_NE(error_of([&] {
+              expand_sweep(bad);
+            }).find("--stop-head: 'on' is neither off, a kind (mlp-vision"),
             std::string::npos);
   bad.stop_heads = {"off", "latte", "latte"};
   EXPECT_NE(error_of([&] { expand_sweep(bad); }).find("--stop-head: latte given twice"),

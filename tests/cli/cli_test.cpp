@@ -9,12 +9,12 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "cli/cli-support.h"
 #include "common/atomic-file.h"
 #include "eval/results.h"
 #include "model/gguf-file.h"
 #include "telemetry/gpu-memory.h"
 #include "telemetry/sensor-detect.h"
-#include "cli/cli-support.h"
 #include "test-support.h"
 
 using edgevln::test::CliRun;
@@ -376,8 +376,9 @@ TEST(Cli, DemoRunsTheShippedModelInClosedLoop) {
   EXPECT_NE(r.output.find("driver            1"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("latency per step"), std::string::npos) << r.output;
   // The shipped stop head runs unless --no-stop-head.
-  EXPECT_NE(r.output.find("stop head: " + std::string(EDGEVLN_REFERENCE_MODEL) + "/latte.gguf (latte)"),
-            std::string::npos)
+  EXPECT_NE(
+      r.output.find("stop head: " + std::string(EDGEVLN_REFERENCE_MODEL) + "/latte.gguf (latte)"),
+      std::string::npos)
       << r.output;
   bool map = false;
   for (const auto& e : std::filesystem::directory_iterator(dir + "/val_unseen-first-1/maps"))

@@ -8,9 +8,9 @@
 
 #include <chrono>
 #include <filesystem>
-#include <thread>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "cli/cli-support.h"
 #include "common/atomic-file.h"
@@ -66,19 +66,25 @@ TEST(StopHeadCli, CollectTrainTuneReplayThenRunWithTheHead) {
   EXPECT_NE(r.output.find("taps [2,3]"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("6 episodes in"), std::string::npos) << r.output;
 
-  r = run("stop-head train --collection " + dir + "/own --kind latte --rollouts all --epochs 3 "
-          "--out " + dir + "/latte");
+  r = run("stop-head train --collection " + dir +
+          "/own --kind latte --rollouts all --epochs 3 "
+          "--out " +
+          dir + "/latte");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("latte trained on"), std::string::npos) << r.output;
   EXPECT_EQ(lines_of(dir + "/latte/curve.jsonl").size(), 3u);
   // A rerun resumes the finished run: nothing to redo, the same head.
   const std::string head = edgevln::read_file(dir + "/latte/head.gguf");
-  r = run("stop-head train --collection " + dir + "/own --kind latte --rollouts all --epochs 3 "
-          "--out " + dir + "/latte");
+  r = run("stop-head train --collection " + dir +
+          "/own --kind latte --rollouts all --epochs 3 "
+          "--out " +
+          dir + "/latte");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_EQ(edgevln::read_file(dir + "/latte/head.gguf"), head);
-  expect_clean_failure(run("stop-head train --collection " + dir + "/own --kind latte --rollouts "
-                           "all --epochs 3 --seed 5 --out " + dir + "/latte"),
+  expect_clean_failure(run("stop-head train --collection " + dir +
+                           "/own --kind latte --rollouts "
+                           "all --epochs 3 --seed 5 --out " +
+                           dir + "/latte"),
                        "seed");
 
   const auto files = edgevln::test::tiny_backbone();
@@ -88,7 +94,8 @@ TEST(StopHeadCli, CollectTrainTuneReplayThenRunWithTheHead) {
   EXPECT_NE(r.output.find("head fits the backbone"), std::string::npos) << r.output;
 
   r = run("stop-head tune --head " + dir + "/latte/head.gguf --collection " + dir +
-          "/own --thresholds 0.1,0.3 --margins 0,0.05 --min-steps 0,4 --table " + dir + "/grid.csv");
+          "/own --thresholds 0.1,0.3 --margins 0,0.05 --min-steps 0,4 --table " + dir +
+          "/grid.csv");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("wrote " + dir + "/latte/head.gguf"), std::string::npos) << r.output;
   EXPECT_EQ(lines_of(dir + "/grid.csv").size(), 9u);  // header + 2 x 2 x 2
@@ -133,16 +140,20 @@ TEST(StopHeadCli, KilledTrainingResumesToTheUninterruptedHead) {
   const std::string dir = f.dir + "/kill";
   fs::remove_all(dir);
   ASSERT_EQ(run("stop-head collect" + f.backbone + " --width 160 --height 120 --episodes " +
-                f.episodes + " --out " + dir + "/own").status, 0);
-  const std::string train = "stop-head train --collection " + dir +
-                            "/own --kind mlp-hidden --rollouts all --epochs 12 --patience 12 --out ";
+                f.episodes + " --out " + dir + "/own")
+                .status,
+            0);
+  const std::string train =
+      "stop-head train --collection " + dir +
+      "/own --kind mlp-hidden --rollouts all --epochs 12 --patience 12 --out ";
   CliRun r = run(train + dir + "/straight");
   ASSERT_EQ(r.status, 0) << r.output;
   for (int trial = 0; trial < 3; ++trial) {
     const std::string out = dir + "/killed-" + std::to_string(trial);
-    std::vector<std::string> words = {EDGEVLN_CLI, "stop-head", "train", "--collection", dir + "/own",
-                                      "--kind", "mlp-hidden", "--rollouts", "all", "--epochs", "12",
-                                      "--patience", "12", "--out", out};
+    std::vector<std::string> words = {EDGEVLN_CLI,  "stop-head", "train",      "--collection",
+                                      dir + "/own", "--kind",    "mlp-hidden", "--rollouts",
+                                      "all",        "--epochs",  "12",         "--patience",
+                                      "12",         "--out",     out};
     std::vector<char*> argv;
     for (auto& w : words) argv.push_back(w.data());
     argv.push_back(nullptr);
@@ -157,9 +168,11 @@ TEST(StopHeadCli, KilledTrainingResumesToTheUninterruptedHead) {
     waitpid(pid, &status, 0);
     r = run(train + out);
     ASSERT_EQ(r.status, 0) << r.output;
-    EXPECT_EQ(edgevln::read_file(out + "/head.gguf"), edgevln::read_file(dir + "/straight/head.gguf"))
+    EXPECT_EQ(edgevln::read_file(out + "/head.gguf"),
+              edgevln::read_file(dir + "/straight/head.gguf"))
         << "killed after " << 1 + trial << " epochs";
-    EXPECT_EQ(lines_of(out + "/curve.jsonl").size(), lines_of(dir + "/straight/curve.jsonl").size());
+    EXPECT_EQ(lines_of(out + "/curve.jsonl").size(),
+              lines_of(dir + "/straight/curve.jsonl").size());
   }
 }
 
@@ -190,8 +203,9 @@ TEST(StopHeadCli, BadInputGetsAClearError) {
   fs::create_directories(dir);
   expect_clean_failure(run("stop-head train --collection " + dir + " --kind nope --out " + dir),
                        "--kind: found 'nope', expected mlp-vision");
-  expect_clean_failure(run("stop-head train --collection " + dir + "/absent --kind latte --out " + dir),
-                       "cannot open the collection directory");
+  expect_clean_failure(
+      run("stop-head train --collection " + dir + "/absent --kind latte --out " + dir),
+      "cannot open the collection directory");
   expect_clean_failure(run("stop-head collect" + f.backbone + " --stop-head x.gguf --episodes " +
                            f.episodes + " --out " + dir + "/c"),
                        "a collection runs the backbone without a head");
@@ -205,9 +219,10 @@ TEST(StopHeadCli, BadInputGetsAClearError) {
   expect_clean_failure(run("eval --agent driver" + f.backbone + " --stop-head " + dir +
                            "/8b.gguf --episodes " + f.episodes + " --out " + dir + "/e"),
                        "8b.gguf: edgevln.stop_head.hidden_width: found 3584, expected 256");
-  expect_clean_failure(run("eval --agent driver" + f.backbone + " --stop-threshold 0.5 --episodes " +
-                           f.episodes + " --out " + dir + "/e"),
-                       "given without --stop-head");
+  expect_clean_failure(
+      run("eval --agent driver" + f.backbone + " --stop-threshold 0.5 --episodes " + f.episodes +
+          " --out " + dir + "/e"),
+      "given without --stop-head");
   // A file that is not a head.
   edgevln::write_file_atomic(dir + "/junk.gguf", std::string(100, 'x'));
   expect_clean_failure(run("stop-head tune --head " + dir + "/junk.gguf --collection " + dir),

@@ -31,14 +31,14 @@ TEST(StopHeadRoutes, TheHeadsRankAndStopReachTheClient) {
   test::TestServer server(test::test_server_options(), driver, tapped_models(), head.get());
   auto client = server.client();
 
-  const auto created = client.Post("/v1/sessions", json({{"instruction", "Go to the sofa."}}).dump(),
-                                   "application/json");
+  const auto created = client.Post(
+      "/v1/sessions", json({{"instruction", "Go to the sofa."}}).dump(), "application/json");
   const std::string id = test::body_of(created)["session"];
   int decisions = 0;
   for (int t = 0; t < 9; ++t) {
     const json request = {{"rgb", test::base64(test::encode_jpeg(test::scene(t)))}};
-    const auto result = client.Post(("/v1/sessions/" + id + "/step").c_str(), request.dump(),
-                                    "application/json");
+    const auto result =
+        client.Post(("/v1/sessions/" + id + "/step").c_str(), request.dump(), "application/json");
     const json reply = test::body_of(result);
     ASSERT_EQ(result->status, 200) << result->body;
     if (!reply["generated"].get<bool>()) {
@@ -57,11 +57,13 @@ TEST(StopHeadRoutes, TheHeadsRankAndStopReachTheClient) {
   // StreamVLN's route: one request per model call; the third answers the head's STOP.
   std::vector<json> answers;
   for (int t = 0; t < 4; ++t)
-    answers.push_back(test::body_of(client.Post("/eval_vln", test::go2_request(test::scene(t), t == 0)))["action"]);
+    answers.push_back(test::body_of(
+        client.Post("/eval_vln", test::go2_request(test::scene(t), t == 0)))["action"]);
   EXPECT_EQ(answers[0].size(), 4u);
   EXPECT_EQ(answers[1].size(), 4u);
   EXPECT_EQ(answers[2], json::array({0}));
   EXPECT_EQ(answers[3], json::array({0}));  // stopped until a reset
-  const json again = test::body_of(client.Post("/eval_vln", test::go2_request(test::scene(9), true)));
+  const json again =
+      test::body_of(client.Post("/eval_vln", test::go2_request(test::scene(9), true)));
   EXPECT_EQ(again["action"].size(), 4u);
 }

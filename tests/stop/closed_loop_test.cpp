@@ -135,7 +135,7 @@ TEST(Collection, ResumesAKilledRunToTheUninterruptedRunsFiles) {
   write_file_atomic(dir + "/killed/episodes.jsonl", lines.substr(0, at) + lines.substr(at, 40));
   const stop::Collection full({dir + "/straight"});
   const uint64_t kept = full.episodes()[3].offset * sizeof(float);  // where the fourth begins
-  fs::resize_file(dir + "/killed/features.f32", kept + 1000);  // part of the fourth's features
+  fs::resize_file(dir + "/killed/features.f32", kept + 1000);       // part of the fourth's features
   collect(b, dir + "/killed");
   EXPECT_EQ(comparable_lines(dir + "/killed/episodes.jsonl"), straight);
   EXPECT_EQ(read_file(dir + "/killed/features.f32"), read_file(dir + "/straight/features.f32"));
@@ -145,8 +145,7 @@ TEST(Collection, ResumesAKilledRunToTheUninterruptedRunsFiles) {
   other.run = run_options(dir + "/killed");
   other.source = "expert";
   auto driver = Driver::create(*b.vision, *b.llm, b.options);
-  EXPECT_NE(error_of([&] { stop::run_collect(other, *driver, *b.llm, meta_of(b)); })
-                .find("source"),
+  EXPECT_NE(error_of([&] { stop::run_collect(other, *driver, *b.llm, meta_of(b)); }).find("source"),
             std::string::npos);
 }
 
@@ -164,8 +163,7 @@ TEST(Collection, BadCollectionsGetAnErrorNamingTheFileAndField) {
   fs::remove_all(dir + "/short");
   fs::copy(dir + "/good", dir + "/short");
   fs::resize_file(dir + "/short/features.f32", fs::file_size(dir + "/good/features.f32") - 4);
-  EXPECT_NE(error_of([&] { stop::Collection({dir + "/short"}); })
-                .find("features.f32: holds"),
+  EXPECT_NE(error_of([&] { stop::Collection({dir + "/short"}); }).find("features.f32: holds"),
             std::string::npos);
 
   // A label that is not a number (JSON has no NaN: it reads null).
@@ -176,8 +174,9 @@ TEST(Collection, BadCollectionsGetAnErrorNamingTheFileAndField) {
   text.replace(d, text.find(',', d) - d, "null");
   write_file_atomic(dir + "/nan/episodes.jsonl", text);
   const std::string nan_error = error_of([&] { stop::Collection({dir + "/nan"}); });
-  EXPECT_NE(nan_error.find("episodes.jsonl:1: field distances[0]: found null, expected a finite number"),
-            std::string::npos)
+  EXPECT_NE(
+      nan_error.find("episodes.jsonl:1: field distances[0]: found null, expected a finite number"),
+      std::string::npos)
       << nan_error;
 
   // Two backbones in one collection.
@@ -200,32 +199,36 @@ TEST(Collection, BadCollectionsGetAnErrorNamingTheFileAndField) {
   c.backbone_llm_sha256 = "0123456789abcdef0123";
   const std::string head = dir + "/head.gguf";
   stop::write_head_file(head, {c, stop::initial_weights(c, 1)});
-  EXPECT_NE(error_of([&] { stop::require_same_backbone(*StopHead::load(head), good); })
-                .find("edgevln.stop_head.backbone.llm_sha256: found 0123456789abcdef"),
+  EXPECT_NE(error_of([&] {
+              stop::require_same_backbone(*StopHead::load(head), good);
+            }).find("edgevln.stop_head.backbone.llm_sha256: found 0123456789abcdef"),
             std::string::npos);
   // And one whose widths do not fit this backbone.
   stop::HeadConfig wide = stop::default_head_config(stop::HeadKind::MlpHidden, 512, 64, 3);
   stop::write_head_file(head, {wide, stop::initial_weights(wide, 1)});
-  EXPECT_NE(error_of([&] { Driver::create(*b.vision, *b.llm, b.options, StopHead::load(head).get()); })
-                .find("edgevln.stop_head.hidden_width: found 512, expected 256"),
+  EXPECT_NE(error_of([&] {
+              Driver::create(*b.vision, *b.llm, b.options, StopHead::load(head).get());
+            }).find("edgevln.stop_head.hidden_width: found 512, expected 256"),
             std::string::npos);
   stop::HeadConfig deep = stop::default_head_config(stop::HeadKind::Latte, 256, 64, 2);
   stop::write_head_file(head, {deep, stop::initial_weights(deep, 1)});
-  EXPECT_NE(error_of([&] { Driver::create(*b.vision, *b.llm, b.options, StopHead::load(head).get()); })
-                .find("edgevln.stop_head.tap_layer: found 2, expected one of the layers the LLM taps"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([&] {
+        Driver::create(*b.vision, *b.llm, b.options, StopHead::load(head).get());
+      }).find("edgevln.stop_head.tap_layer: found 2, expected one of the layers the LLM taps"),
+      std::string::npos);
 }
 
 TEST(GoalLabel, CameraHeightVisibility) {
   Observation obs;
   obs.has_pose = obs.has_depth = true;  // identity pose: at the origin, looking along -z
-  obs.intrinsics = {80, 80, 80, 60};     // 160 x 120, HFOV 90 degrees
+  obs.intrinsics = {80, 80, 80, 60};    // 160 x 120, HFOV 90 degrees
   obs.depth = {160, 120, std::vector<float>(160 * 120, 5.0f)};
-  EXPECT_TRUE(stop::goal_in_sight(obs, {0, 0, -3}));   // ahead, before the wall at 5 m
-  EXPECT_FALSE(stop::goal_in_sight(obs, {0, 0, -6}));  // behind that wall
-  EXPECT_FALSE(stop::goal_in_sight(obs, {0, 0, 3}));   // behind the camera
-  EXPECT_FALSE(stop::goal_in_sight(obs, {4, 0, -3}));  // 53 degrees off: outside the image
-  EXPECT_TRUE(stop::goal_in_sight(obs, {2, 0, -3}));   // 34 degrees off: inside
+  EXPECT_TRUE(stop::goal_in_sight(obs, {0, 0, -3}));     // ahead, before the wall at 5 m
+  EXPECT_FALSE(stop::goal_in_sight(obs, {0, 0, -6}));    // behind that wall
+  EXPECT_FALSE(stop::goal_in_sight(obs, {0, 0, 3}));     // behind the camera
+  EXPECT_FALSE(stop::goal_in_sight(obs, {4, 0, -3}));    // 53 degrees off: outside the image
+  EXPECT_TRUE(stop::goal_in_sight(obs, {2, 0, -3}));     // 34 degrees off: inside
   EXPECT_TRUE(stop::goal_in_sight(obs, {0.1, 0, 0.1}));  // standing on it
   // A pillar in the column the goal falls in, at the camera's height only.
   for (int v : {59, 60}) obs.depth.metres[static_cast<size_t>(v) * 160 + 80] = 1.0f;
@@ -266,19 +269,21 @@ TEST(StopHeadClosedLoop, ReplayOverACollectionIsTheDriverRunningWithTheHead) {
   int fired_steps = 0;
   eval::EvalOptions o = run_options(dir + "/closed");
   o.agent_name = "driver+latte";
-  eval::run_eval(o, eval::driver_agent_factory(*driver, [&](const eval::Episode&, const StepResult& s) {
-                   fired_steps += s.stop_head_fired;
-                   if (s.generated) {
-                     EXPECT_FALSE(std::isnan(s.stop_rank));
-                   }
-                 }));
+  eval::run_eval(
+      o, eval::driver_agent_factory(*driver, [&](const eval::Episode&, const StepResult& s) {
+        fired_steps += s.stop_head_fired;
+        if (s.generated) {
+          EXPECT_FALSE(std::isnan(s.stop_rank));
+        }
+      }));
   const auto closed = eval::read_results_file(dir + "/closed/results.jsonl", false);
   ASSERT_EQ(closed.size(), collection.episodes().size());
   int fired = 0;
   for (size_t i = 0; i < closed.size(); ++i) {
     const int at = stop::first_firing(ranks[i], loaded->trigger());
     fired += at >= 0;
-    const eval::EpisodeResult replayed = stop::replay_episode(collection.episodes()[i], at, "driver+latte");
+    const eval::EpisodeResult replayed =
+        stop::replay_episode(collection.episodes()[i], at, "driver+latte");
     EXPECT_EQ(replayed.actions, closed[i].actions) << "episode " << closed[i].episode_id;
     EXPECT_EQ(replayed.success, closed[i].success);
     EXPECT_DOUBLE_EQ(replayed.ne, closed[i].ne);

@@ -10,8 +10,8 @@
 #include <fstream>
 
 #include "common/splitmix64.h"
-#include "stop/head-dataset.h"
 #include "model/gguf-file.h"
+#include "stop/head-dataset.h"
 #include "stop/head-file.h"
 #include "stop/head-inputs.h"
 #include "stop/head-trainer.h"
@@ -66,7 +66,8 @@ HeadEpisode random_episode(const HeadConfig& c, int decisions, uint64_t seed) {
     if (g == InputGroup::Instruction) {  // one instruction per episode
       std::vector<float> one(static_cast<size_t>(width));
       for (float& v : one) v = uniform(&state, -1, 1);
-      for (int k = 0; k < decisions; ++k) std::copy(one.begin(), one.end(), rows.begin() + k * width);
+      for (int k = 0; k < decisions; ++k)
+        std::copy(one.begin(), one.end(), rows.begin() + k * width);
     } else {
       for (float& v : rows) v = uniform(&state, -1, 1);
     }
@@ -98,8 +99,11 @@ TEST(StopHead, SizesAtTheStreamVln8bShapeAreThePapers) {
   const struct {
     HeadKind kind;
     double paper_mb;
-  } expected[] = {{HeadKind::Latte, 8.2},     {HeadKind::MlpVision, 5.8}, {HeadKind::MlpConcat, 20.5},
-                  {HeadKind::MlpFilm, 38.8},  {HeadKind::MlpHidden, 15.7}};
+  } expected[] = {{HeadKind::Latte, 8.2},
+                  {HeadKind::MlpVision, 5.8},
+                  {HeadKind::MlpConcat, 20.5},
+                  {HeadKind::MlpFilm, 38.8},
+                  {HeadKind::MlpHidden, 15.7}};
   for (const auto& e : expected) {
     const HeadConfig c = default_head_config(e.kind, 3584, 1152, 24);
     const double mb = static_cast<double>(trainable_parameter_count(c)) * 4 / 1e6;
@@ -211,9 +215,11 @@ TEST(StopHead, TrainingForwardEqualsInference) {
     std::vector<RowRef> rows;
     for (int k = 0; k < e.decisions; ++k) rows.push_back({0, k});
     std::vector<float> graph;
-    computer.compute(decision_batch(c, head.weights, {e}, rows, e.decisions, 1.0f), &graph, nullptr);
+    computer.compute(decision_batch(c, head.weights, {e}, rows, e.decisions, 1.0f), &graph,
+                     nullptr);
     const double diff = max_abs_difference(inference, graph);
-    std::printf("%-11s training graph vs inference: max |difference| %.3g\n", kind_name(kind), diff);
+    std::printf("%-11s training graph vs inference: max |difference| %.3g\n", kind_name(kind),
+                diff);
     EXPECT_LT(diff, 1e-5) << kind_name(kind);
   }
 }
@@ -266,8 +272,10 @@ TEST(Latte, IncrementalRanksEqualAFullRecomputeAcrossTheBufferWrap) {
   const double diff = max_abs_difference(incremental, full);
   double spread = 0;
   for (float r : incremental) spread = std::max(spread, std::fabs(double(r) - incremental[0]));
-  std::printf("LATTE incremental vs full recompute over %d decisions: max |difference| %.3g "
-              "(ranks spread %.3g)\n", decisions, diff, spread);
+  std::printf(
+      "LATTE incremental vs full recompute over %d decisions: max |difference| %.3g "
+      "(ranks spread %.3g)\n",
+      decisions, diff, spread);
   EXPECT_LT(diff, 1e-5);
   EXPECT_GT(spread, 1e-2);  // the ranks are not all the same: the comparison means something
   // A second episode starts from an empty buffer again.
@@ -339,9 +347,10 @@ TEST(StopHead, TrainingOverfitsASmallSet) {
     std::vector<RowRef> refs;
     for (size_t e = 0; e < episodes.size(); ++e)
       for (int k = 0; k < episodes[e].decisions; ++k) refs.push_back({e, k});
-    const HeadBatch batch = kind == HeadKind::Latte
-                                ? sequence_batch(c, head.weights, episodes, {0, 1, 2, 3}, rows, 1.0f / 48)
-                                : decision_batch(c, head.weights, episodes, refs, rows, 1.0f / 48);
+    const HeadBatch batch =
+        kind == HeadKind::Latte
+            ? sequence_batch(c, head.weights, episodes, {0, 1, 2, 3}, rows, 1.0f / 48)
+            : decision_batch(c, head.weights, episodes, refs, rows, 1.0f / 48);
     const double first = computer.compute(batch, nullptr, nullptr);
     double last = first;
     for (int step = 0; step < 400; ++step) {
