@@ -1,10 +1,14 @@
 // Shared test helpers: a scratch folder and the tiny synthetic backbone, made once and reused.
 #pragma once
 
+#include <edgevln/edgevln.h>
+
 #include <cstdlib>
+#include <functional>
 #include <filesystem>
 #include <string>
 
+#include "eval/episode-generator.h"
 #include "model/synth.h"
 
 namespace edgevln::test {
@@ -14,6 +18,30 @@ inline std::string scratch_dir(const std::string& name) {
   std::filesystem::path dir = std::filesystem::path(root ? root : "/tmp/edgevln-test") / name;
   std::filesystem::create_directories(dir);
   return dir.string();
+}
+
+// The message of the edgevln::Error `f` throws, or "(no error)".
+inline std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// `count` procedural episodes of `split` (+ ground truth) written to scratch folder `dir`.
+inline std::string episodes_file(const std::string& split, int count, uint64_t seed,
+                                 const std::string& dir) {
+  const std::string path = scratch_dir(dir) + "/" + split + ".json.gz";
+  eval::EpisodesOptions g;
+  g.split = split;
+  g.count = count;
+  g.seed = seed;
+  g.out_path = path;
+  g.progress = false;
+  eval::write_episode_files(g);
+  return path;
 }
 
 inline SynthResult tiny_backbone() {

@@ -17,14 +17,7 @@
 namespace edgevln::bench {
 namespace {
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using test::error_of;
 
 // Two real (empty) weight files per backbone folder.
 Backbone make_backbone(const std::string& folder) {

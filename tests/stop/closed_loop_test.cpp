@@ -25,16 +25,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string episodes_file() {
-  const std::string path = test::scratch_dir("stop-closed-loop") + "/val_unseen.json.gz";
-  if (!fs::exists(path)) {
-    eval::EpisodesOptions g;
-    g.split = "val_unseen";
-    g.count = 8;
-    g.seed = 3;
-    g.out_path = path;
-    g.progress = false;
-    eval::write_episode_files(g);
-  }
+  static const std::string path = test::episodes_file("val_unseen", 8, 3, "stop-closed-loop");
   return path;
 }
 
@@ -106,14 +97,7 @@ std::vector<std::string> comparable_lines(const std::string& path) {
   return lines;
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using test::error_of;
 
 }  // namespace
 

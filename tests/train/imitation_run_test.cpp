@@ -24,19 +24,8 @@ struct RunFiles {
 };
 
 RunFiles run_files() {
-  RunFiles f{test::micro_backbone(true, true),
-             test::scratch_dir("imitation-episodes") + "/train.json.gz",
-             test::scratch_dir("imitation-episodes") + "/val.json.gz"};
-  for (const auto& [split, path] : {std::pair{"train", f.train}, std::pair{"val_unseen", f.val}}) {
-    eval::EpisodesOptions g;
-    g.split = split;
-    g.count = 4;
-    g.seed = 1;
-    g.out_path = path;
-    g.progress = false;
-    eval::write_episode_files(g);
-  }
-  return f;
+  return {test::micro_backbone(true, true), test::episodes_file("train", 4, 1, "imitation-episodes"),
+          test::episodes_file("val_unseen", 4, 1, "imitation-episodes")};
 }
 
 train::ImitationRunOptions small_run(const RunFiles& f, const std::string& out) {
