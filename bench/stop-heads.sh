@@ -4,24 +4,31 @@
 # replay (exact: docs/stop-heads.md, "Replay"), with the no-head row and the upper bound of
 # tuning on val_unseen itself.
 #
-#   bench/stop-heads.sh EDGEVLN COLLECTIONS OUT [THREADS=1]
+#   bench/stop-heads.sh EDGEVLN BACKBONE COLLECTIONS OUT [THREADS=1]
 #
 # COLLECTIONS holds the backbone's `edgevln stop-head collect` directories train-own,
 # train-expert, val_seen-own and val_unseen-own. Step 1 trains LATTE from each rollout recipe
 # (the paper's successful own rollouts, all own rollouts, expert-driven rollouts, and all own
 # plus expert); the recipe whose tuned head scores the best SR on val_seen trains the other six
 # candidates (step 2). Every head is tuned on val_seen, replayed on val_unseen and compared with
-# the no-head run. Resumable: a rerun continues every step where it stopped. Writes
-# OUT/table.md (bench/stop-heads-table.py) and, per head, OUT/heads/NAME and OUT/replay/NAME.
+# the no-head run. Last, `edgevln bench` replays the shipped episode on the backbone (the
+# llm.gguf and vision.gguf in BACKBONE) once per head kind, seeded at its widths, beside the
+# no-head run: each kind's time per decision and its share of the decision. Resumable: a rerun
+# continues every step where it stopped. Writes OUT/table.md (bench/stop-heads-table.py) and,
+# per head, OUT/heads/NAME and OUT/replay/NAME.
 set -euo pipefail
-usage="usage: bench/stop-heads.sh EDGEVLN COLLECTIONS OUT [THREADS]"
+usage="usage: bench/stop-heads.sh EDGEVLN BACKBONE COLLECTIONS OUT [THREADS]"
 tool=${1:?$usage}
-col=${2:?$usage}
-out=${3:?$usage}
-threads=${4:-1}
+backbone=${2:?$usage}
+col=${3:?$usage}
+out=${4:?$usage}
+threads=${5:-1}
 root=$(cd "$(dirname "$0")/.." && pwd)
 for c in train-own train-expert val_seen-own val_unseen-own; do
   [ -d "$col/$c" ] || { echo "stop-heads: $col/$c: missing collection; $usage" >&2; exit 2; }
+done
+for f in llm.gguf vision.gguf; do
+  [ -f "$backbone/$f" ] || { echo "stop-heads: $backbone/$f: missing backbone file; $usage" >&2; exit 2; }
 done
 mkdir -p "$out/heads" "$out/replay"
 
@@ -105,5 +112,10 @@ train "mlp-hidden-l$deep" mlp-hidden "$rollouts" "${sets[@]}" -- --tap-layer "$d
 for name in mlp-vision mlp-vision-asym mlp-concat mlp-film "mlp-hidden-l$shallow" "mlp-hidden-l$deep"; do
   score "$name"
 done
+# The heads' cost: every kind against no head in one run (the asymmetric loss and the tap layer
+# do not change a kind's work).
+[ -f "$out/cost/bench.json" ] || "$tool" bench --model "$backbone/llm.gguf" --vision "$backbone/vision.gguf" \
+  --stop-head off,mlp-vision,mlp-concat,mlp-film,mlp-hidden,latte --repeats 3 --threads "$threads" \
+  --out "$out/cost" >"$out/cost.txt"
 python3 "$root/bench/stop-heads-table.py" "$out" >"$out/table.md"
 cat "$out/table.md"
