@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Figures for the closing note of issue 5 (not a test): a random StreamVLN-8B checkpoint in the
-# Hugging Face layout (~16 GB of BF16 safetensors), converted to F16 with `edgevln convert`, then
-# quantized FFN-only to Q8_0, Q4_0, IQ4_NL and Q2_K with `edgevln quantize`. Prints file sizes,
-# wall time and peak RSS of each step. Needs ~45 GB of free disk; deletes what it writes.
+# Conversion and quantization figures of the 8B shape (not a test; docs/quantization.md,
+# "Figures"): a random StreamVLN-8B checkpoint in the Hugging Face layout (~16 GB of BF16
+# safetensors), converted to F16 with `edgevln convert`, then quantized FFN-only to Q8_0, Q4_0,
+# IQ4_NL and Q2_K with `edgevln quantize`. Prints file sizes, wall time and peak RSS of each
+# step. Needs ~45 GB of free disk; deletes what it writes.
 #
 #   bench/quantize-8b.sh BUILD_DIR [WORK_DIR]
 # BUILD_DIR holds bin/edgevln.

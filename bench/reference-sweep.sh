@@ -5,14 +5,15 @@
 # evaluated in closed loop on the first N procedural val_unseen episodes (seed 0) through the
 # real driver with the reference settings (`edgevln demo --model-dir`). Prints one table row per
 # variant: LLM file size, SR, OSR, SPL, NE and the mean step latency (over the steps of every
-# sitting that ran some). Also runs the random and forward-only baselines on the same episodes.
+# run of this script that ran some). Also runs the random and forward-only baselines on the
+# same episodes.
 #
 #   bench/reference-sweep.sh BUILD_DIR TRAINED_LLM VISION [EPISODES=200] [WORK_DIR] [LANES=1]
 #
 # Each evaluation runs on one thread; LANES of them run at once (2 on a 2-core machine: one
 # thread each, so ggml's spinning workers do not contend). A rerun resumes every variant where
 # its evaluation stopped (`edgevln demo` resumes its --out), so the 1839-episode table can be
-# built over several sittings. Rows print in the fixed order whatever the lanes. Each
+# built over several runs of this script. Rows print in the fixed order whatever the lanes. Each
 # variant's progress and errors go to WORK_DIR/NAME/demo.log.
 set -euo pipefail
 usage="usage: bench/reference-sweep.sh BUILD_DIR TRAINED_LLM VISION [EPISODES] [WORK_DIR] [LANES]"
@@ -31,7 +32,7 @@ variant() {  # NAME QUANTIZE_ARGS...; writes the variant's row to WORK/NAME/row.
   local dir=$work/$name
   mkdir -p "$dir"
   local log=$dir/demo.log
-  [ -d "$dir/demo" ] || : >"$dir/latency.txt"  # a variant started over forgets old sittings
+  [ -d "$dir/demo" ] || : >"$dir/latency.txt"  # a variant started over forgets older runs
   echo "reference-sweep: $name started (progress: $log)" >&2
   if ! {
     if [ "$#" -eq 0 ]; then cp "$llm" "$dir/llm.gguf"; else "$tool" quantize "$llm" "$dir/llm.gguf" "$@" >/dev/null; fi &&
@@ -41,8 +42,8 @@ variant() {  # NAME QUANTIZE_ARGS...; writes the variant's row to WORK/NAME/row.
     echo "reference-sweep: $name failed, see $log" >&2
     return 1
   fi
-  # A sitting's latency covers only the steps it ran: keep "steps mean_ms" per sitting and
-  # report the step-weighted mean over all of them (none when no sitting recorded one).
+  # A run's latency covers only the steps it ran: keep "steps mean_ms" per run and report
+  # the step-weighted mean over all of them (none when no run recorded one).
   sed -n 's/^latency per step (mean over \([0-9]*\) steps, ms): total \([0-9.]*\).*/\1 \2/p' \
     "$dir/demo.txt" >>"$dir/latency.txt"
   local mb row step

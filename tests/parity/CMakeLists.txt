@@ -17,7 +17,7 @@ add_test(NAME resize_fixtures
 set_tests_properties(resize_fixtures PROPERTIES FIXTURES_SETUP resize_fixtures)
 set_tests_properties(vision_parity_parity-small vision_parity_parity-384 llm_parity
                      local_heads_check resize_fixtures PROPERTIES LABELS parity)
-# Conversion parity (issue 5): random HF checkpoint -> edgevln convert -> PyTorch by HF names.
+# Conversion parity: random HF checkpoint -> edgevln convert -> PyTorch by HF names.
 add_test(NAME convert_parity
          COMMAND ${EDGEVLN_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/convert_parity.py
                  ${_parity_args}
