@@ -191,8 +191,9 @@ class LanguageModel {
   virtual void restore_context(const std::vector<uint8_t>& state) = 0;
 };
 
-// Voxel-based spatial pruning of re-injected memory tokens (SPEC §4; StreamVLN's paper, not
-// its public code). Defaults are EdgeVLN's, documented in docs/pruning.md.
+// Voxel-based spatial pruning of re-injected memory tokens (described in StreamVLN's paper, not
+// in its public code; the EdgeVLN paper's rule). Defaults are EdgeVLN's, documented in
+// docs/pruning.md.
 struct PruneOptions {
   bool enabled = true;              // needs depth, pose and intrinsics; otherwise a no-op
   float voxel_size_m = 0.25f;       // edge of a cubic voxel

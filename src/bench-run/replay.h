@@ -25,7 +25,7 @@ telemetry::StepRecord step_record(const StepResult& step);
 struct ReplayOptions {
   std::size_t max_frames = 0;  // replay only the first N frames; 0 = all
   double idle_seconds = 5;     // idle draw sampled before the replay (when a sensor exists)
-  double power_rate_hz = 200;  // sampler rate (>= 100, SPEC §8)
+  double power_rate_hz = 200;  // sampler rate (>= 100, docs/telemetry.md)
   telemetry::DetectOptions sensors;
 };
 

@@ -1,4 +1,5 @@
-// Which earlier frames a window re-injects (SPEC §3), and how long a frame can still be one.
+// Which earlier frames a window re-injects (StreamVLN's slice(0, t0, t0 // 8); docs/driver.md),
+// and how long a frame can still be one.
 #pragma once
 
 #include <vector>

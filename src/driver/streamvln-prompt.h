@@ -1,5 +1,6 @@
-// StreamVLN's turn protocol (SPEC §3): the exact texts of a window's first turn and of the
-// turns appended after it, as prompt segments with the image blocks in place.
+// StreamVLN's turn protocol (its streamvln/streamvln_eval.py; docs/driver.md): the exact texts
+// of a window's first turn and of the turns appended after it, as prompt segments with the
+// image blocks in place.
 #pragma once
 
 #include <edgevln/edgevln.h>

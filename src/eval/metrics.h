@@ -1,4 +1,5 @@
-// VLN-CE's episode metrics (SPEC section 7), computed from one trajectory:
+// VLN-CE's episode metrics (its habitat_extensions/measures.py, habitat-lab v0.2.4;
+// docs/evaluation.md), computed from one trajectory:
 //   NE      geodesic distance from the final position to the goal
 //   success STOP called and NE < 3.0 m
 //   OSR     the geodesic distance was < 3.0 m at some position (start included), STOP not needed

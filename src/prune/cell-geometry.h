@@ -1,8 +1,9 @@
-// Where each token of a frame sits in the world (SPEC §4): the frame's token grid (G x G cells
-// over the whole image, as the vision path squash-resizes the full frame) is laid over the
-// depth image; each cell's median valid depth back-projects the cell centre through the
-// intrinsics and the camera-to-world pose, and the world point's integer voxel index is the
-// cell's key. Cells without one ("no voxel") are never pruned. Conventions: docs/pruning.md.
+// Where each token of a frame sits in the world (for the EdgeVLN paper's voxel pruning): the
+// frame's token grid (G x G cells over the whole image, as the vision path squash-resizes the
+// full frame) is laid over the depth image; each cell's median valid depth back-projects the
+// cell centre through the intrinsics and the camera-to-world pose, and the world point's
+// integer voxel index is the cell's key. Cells without one ("no voxel") are never pruned.
+// Conventions: docs/pruning.md.
 #pragma once
 
 #include <cstdint>

@@ -1,7 +1,8 @@
-// Voxel pruning of re-injected memory frames (SPEC §4): frames fall into temporal buckets
-// p = floor(step / K); inside a bucket a token whose voxel is also seen by a more recent kept
-// frame of that bucket is removed, and a frame keeping less than θ of its tokens is dropped.
-// Tokens without a voxel always survive. Conventions and defaults: docs/pruning.md.
+// Voxel pruning of re-injected memory frames (the EdgeVLN paper's rule): frames fall into
+// temporal buckets p = floor(step / K); inside a bucket a token whose voxel is also seen by a
+// more recent kept frame of that bucket is removed, and a frame keeping less than θ of its
+// tokens is dropped. Tokens without a voxel always survive. Conventions and defaults:
+// docs/pruning.md.
 #pragma once
 
 #include <vector>

@@ -24,7 +24,8 @@ struct StreamVlnRequest {
 
 // `image` is the uploaded file's bytes, `json_field` the form field `json`. StreamVLN's Go2
 // client JPEG-encodes a BGR array as if it were RGB and its server swaps R and B after
-// decoding (docs/spec-checks.md §9); this does the same swap.
+// decoding (docs/upstream-facts.md, "9. Real-robot server and Go2 client"); this does the
+// same swap.
 StreamVlnRequest decode_streamvln_request(const std::string& image, const std::string& json_field,
                                           int max_image_side);
 

@@ -71,7 +71,7 @@ EnergyReport make_energy_report(const std::string& sensor_name, SensorKind kind,
                                 const EnergyIntegrator& integrator);
 
 struct PowerSamplerOptions {
-  double rate_hz = 200;  // sampling period = 1 / rate_hz; keep >= 100 (SPEC §8)
+  double rate_hz = 200;  // sampling period = 1 / rate_hz; keep >= 100 (docs/telemetry.md)
   // Seconds on any monotonic origin; default steady_clock. Tests inject synthetic time.
   std::function<double()> clock;
 };

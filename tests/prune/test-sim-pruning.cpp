@@ -92,7 +92,8 @@ struct Setting {
   float theta;
 };
 
-// The driver's memory at each window start t0 (SPEC §3): steps 0, s, ..., 7s with s = t0 / 8.
+// The driver's memory at each window start t0 (StreamVLN's slice(0, t0, t0 // 8)): steps 0, s,
+// ..., 7s with s = t0 / 8.
 std::vector<int> memory_steps(int t0) {
   std::vector<int> steps;
   const int s = t0 / 8;
