@@ -19,10 +19,12 @@ option(EDGEVLN_BUILD_TESTS "Build the test suite" ON)
 option(EDGEVLN_BUILD_BENCH "Build the benchmarks" ON)
 option(EDGEVLN_GGML_ALL_NATIVE "Let a native x86 build give ggml AMX and AVX512-FP16 (cmake/llama.cmake: why not)" OFF)
 
+include(GNUInstallDirs)
 include(cmake/llama.cmake)
 include(cmake/warnings.cmake)
 
 add_subdirectory(src)
+include(cmake/install.cmake)
 if(EDGEVLN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -5,8 +5,9 @@ JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
 LAUNCHER := $(if $(shell command -v ccache),-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 CMAKE_ARGS ?=
+PREFIX ?= /usr/local
 
-.PHONY: deps build demo test asan bench format clean
+.PHONY: deps build demo test asan bench install format clean
 
 deps:
 	scripts/install-deps.sh
@@ -35,6 +36,10 @@ asan: deps
 
 bench: build
 	bench/foundation.sh $(BUILD)
+
+# bin/edgevln, the library and its CMake/pkg-config package, the shipped data (docs/building.md).
+install: build
+	cmake --install $(BUILD) --prefix $(PREFIX)
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')

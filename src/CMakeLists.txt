@@ -1,6 +1,8 @@
 # libedgevln: one static library; each domain folder adds its own sources.
 add_library(edgevln STATIC)
-target_include_directories(edgevln PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(edgevln PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(edgevln PUBLIC llama ggml)
 edgevln_target_flags(edgevln)
 
@@ -9,7 +11,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
-target_link_libraries(edgevln PRIVATE nlohmann_json::nlohmann_json ZLIB::ZLIB Threads::Threads PkgConfig::STB)
+# nlohmann_json is header-only: an installed libedgevln.a needs nothing of it.
+target_link_libraries(edgevln PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> ZLIB::ZLIB
+                                      Threads::Threads PkgConfig::STB)
 target_compile_definitions(edgevln PRIVATE EDGEVLN_QWEN2_VOCAB="${EDGEVLN_QWEN2_VOCAB}")
 
 add_subdirectory(common)

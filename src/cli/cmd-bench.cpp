@@ -12,6 +12,7 @@
 #include "bench-run/report.h"
 #include "bench-run/sweep.h"
 #include "cli/commands.h"
+#include "cli/data-dir.h"
 #include "cli/model-options.h"
 #include "common/atomic-file.h"
 #include "eval/frame-directory.h"
@@ -27,15 +28,16 @@ namespace {
 
 // What the parent passes on to every child unchanged.
 struct ReplayArgs {
-  std::string frames = EDGEVLN_BENCH_EPISODE;
+  std::string frames;  // empty: the shipped episode
   size_t max_frames = 0;
   double idle_seconds = 5;
   double power_rate_hz = 200;
 };
 
 void add_replay_options(CLI::App* cmd, ReplayArgs& a) {
-  cmd->add_option("--frames", a.frames, "frame directory to replay (default: the shipped episode)")
-      ->capture_default_str();
+  cmd->add_option("--frames", a.frames,
+                  "frame directory to replay (default: the shipped episode, " +
+                      data_path_for_help("bench-episode") + ")");
   cmd->add_option("--max-frames", a.max_frames, "replay only the first N frames (0 = all)");
   cmd->add_option("--idle-seconds", a.idle_seconds,
                   "idle draw sampled before each replay when a power sensor exists")
@@ -117,6 +119,7 @@ void add_bench_config_command(CLI::App& app) {
   add_replay_options(cmd, *replay);
   cmd->add_option("--result", *result, "write the repeat's JSON here")->required();
   cmd->callback([model, replay, result] {
+    if (replay->frames.empty()) replay->frames = data_path("bench-episode");
     const eval::FrameDirectory frames(replay->frames);
     // Before anything maps the weights: the page-cache state this repeat starts from.
     std::vector<telemetry::FileResidency> before = {telemetry::file_residency(model->model),
@@ -175,6 +178,7 @@ void add_bench_command(CLI::App& app) {
   // given_driver_options); the callback holds it so that CLI11 has somewhere to write them.
   cmd->callback([cmd, axes, models, visions, list, replay, driver, repeats, tolerance, out] {
     if (models->empty() && !visions->empty()) throw Error("--vision given without --model");
+    if (replay->frames.empty()) replay->frames = data_path("bench-episode");
     const eval::FrameDirectory frames(replay->frames);
     if (frames.size() == 0) throw Error(replay->frames + ": expected frames, found none");
     if (frames.instruction().empty())

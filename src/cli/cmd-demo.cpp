@@ -7,6 +7,7 @@
 
 #include "bench-run/replay.h"
 #include "cli/commands.h"
+#include "cli/data-dir.h"
 #include "cli/model-options.h"
 #include "eval/driver-agent.h"
 #include "eval/episode-generator.h"
@@ -21,7 +22,7 @@ namespace edgevln::cli {
 namespace {
 
 struct DemoArgs {
-  std::string model_dir = EDGEVLN_REFERENCE_MODEL;
+  std::string model_dir;  // empty: the shipped reference model
   std::string out = "out/demo";
   int episodes = 30;
   bool full = false;
@@ -55,8 +56,9 @@ void add_demo_command(CLI::App& app) {
   auto a = std::make_shared<DemoArgs>();
   auto* cmd = app.add_subcommand(
       "demo", "Closed-loop evaluation of the shipped reference model on procedural val_unseen");
-  cmd->add_option("--model-dir", a->model_dir, "folder with llm.gguf and vision.gguf")
-      ->capture_default_str();
+  cmd->add_option("--model-dir", a->model_dir,
+                  "folder with llm.gguf and vision.gguf (default: the shipped reference model, " +
+                      data_path_for_help("reference-model") + ")");
   cmd->add_option("--episodes", a->episodes, "the first N val_unseen episodes")
       ->capture_default_str();
   cmd->add_flag("--full", a->full, "all 1839 val_unseen episodes");
@@ -67,6 +69,8 @@ void add_demo_command(CLI::App& app) {
                 std::string("run without the shipped stop head (") + kShippedStopHead + ")");
   cmd->callback([a] {
     namespace fs = std::filesystem;
+    const std::string model_dir =
+        a->model_dir.empty() ? data_path("reference-model") : a->model_dir;
     fs::create_directories(a->out);
     eval::EvalOptions o;
     o.episodes_path = (fs::path(a->out) / "val_unseen.json.gz").string();
@@ -80,10 +84,10 @@ void add_demo_command(CLI::App& app) {
     // The file's edgevln.driver.* keys decide the decoding, as in `run`; a file with none of
     // them, written before they existed, gets the reference decoding it was trained with.
     ModelArgs model;
-    model.model = (fs::path(a->model_dir) / "llm.gguf").string();
-    model.vision = (fs::path(a->model_dir) / "vision.gguf").string();
+    model.model = (fs::path(model_dir) / "llm.gguf").string();
+    model.vision = (fs::path(model_dir) / "vision.gguf").string();
     model.threads = a->threads;
-    const fs::path head = fs::path(a->model_dir) / kShippedStopHead;
+    const fs::path head = fs::path(model_dir) / kShippedStopHead;
     if (!a->no_stop_head && fs::exists(head)) model.stop_head = head.string();
     const TrainedDecoding trained = read_trained_decoding(GgufFile(model.model));
     if (!trained.constrain_to_actions && !trained.min_chunk_actions && !trained.max_chunk_actions)

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "common/atomic-file.h"
@@ -83,3 +84,32 @@ Observation FrameDirectory::load(size_t index) const {
 }
 
 }  // namespace edgevln::eval
+
+namespace edgevln {
+
+namespace {
+
+// The public face of eval::FrameDirectory.
+class RecordedFramesImpl final : public RecordedFrames {
+ public:
+  explicit RecordedFramesImpl(const std::string& dir) : frames_(dir) {}
+  size_t size() const override { return frames_.size(); }
+  const std::string& instruction() const override { return frames_.instruction(); }
+  Observation load(size_t index) const override {
+    if (index >= frames_.size())
+      throw Error(frames_.path() + ": frame " + std::to_string(index) + " asked for, expected 0.." +
+                  std::to_string(frames_.size() - 1));
+    return frames_.load(index);
+  }
+
+ private:
+  eval::FrameDirectory frames_;
+};
+
+}  // namespace
+
+std::unique_ptr<RecordedFrames> RecordedFrames::open(const std::string& dir) {
+  return std::make_unique<RecordedFramesImpl>(dir);
+}
+
+}  // namespace edgevln
