@@ -1,5 +1,5 @@
 # `cmake --install BUILD --prefix P`: bin/edgevln, lib/libedgevln.a with the static llama/ggml
-# libraries it links, include/edgevln/edgevln.h, the CMake package EdgeVLN (EdgeVLN::edgevln)
+# libraries it links, include/edgevln/{edgevln,recorded-frames}.h, the CMake package EdgeVLN (EdgeVLN::edgevln)
 # and lib/pkgconfig/edgevln.pc, and the shipped data in share/edgevln (docs/building.md).
 include(CMakePackageConfigHelpers)
 
@@ -73,6 +73,7 @@ install(TARGETS edgevln ${EDGEVLN_LLAMA_TARGETS}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/include/edgevln/edgevln.h
+              ${PROJECT_SOURCE_DIR}/include/edgevln/recorded-frames.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/edgevln)
 install(EXPORT EdgeVLNTargets NAMESPACE EdgeVLN:: DESTINATION ${EDGEVLN_INSTALL_CMAKEDIR})
 

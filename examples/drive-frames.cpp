@@ -1,5 +1,5 @@
 // Drives EdgeVLN over a recorded frame directory through the public API alone
-// (<edgevln/edgevln.h>) and prints the action of every step.
+// (<edgevln/edgevln.h>, <edgevln/recorded-frames.h>) and prints the action of every step.
 //
 //   drive-frames VISION.gguf LLM.gguf FRAME_DIR [--stop-head HEAD.gguf] [--max-frames N]
 //                [--threads N]
@@ -7,6 +7,7 @@
 // FRAME_DIR is in the format `edgevln record` writes (docs/simulator.md), e.g. the installed
 // share/edgevln/bench-episode; its meta.json holds the instruction.
 #include <edgevln/edgevln.h>
+#include <edgevln/recorded-frames.h>
 
 #include <cstdio>
 #include <cstdlib>

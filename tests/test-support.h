@@ -4,8 +4,8 @@
 #include <edgevln/edgevln.h>
 
 #include <cstdlib>
-#include <functional>
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "eval/episode-generator.h"

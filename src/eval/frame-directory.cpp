@@ -6,6 +6,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include <edgevln/recorded-frames.h>
+
 #include "common/atomic-file.h"
 #include "vision/image-io.h"
 

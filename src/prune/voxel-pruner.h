@@ -37,7 +37,6 @@ std::vector<std::vector<float>> prune_memory_blocks(const std::vector<int>& step
                                                     const std::vector<std::vector<float>>& blocks,
                                                     const std::vector<const CellVoxels*>& cells,
                                                     int grid, size_t dim,
-                                                    const PruneOptions& options,
-                                                    PruneStats* stats);
+                                                    const PruneOptions& options, PruneStats* stats);
 
 }  // namespace edgevln::prune

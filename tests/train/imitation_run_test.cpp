@@ -24,7 +24,8 @@ struct RunFiles {
 };
 
 RunFiles run_files() {
-  return {test::micro_backbone(true, true), test::episodes_file("train", 4, 1, "imitation-episodes"),
+  return {test::micro_backbone(true, true),
+          test::episodes_file("train", 4, 1, "imitation-episodes"),
           test::episodes_file("val_unseen", 4, 1, "imitation-episodes")};
 }
 
