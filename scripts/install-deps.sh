@@ -6,7 +6,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 packages=(
   build-essential cmake ninja-build ccache git pkg-config openssl
   nlohmann-json3-dev libcli11-dev libstb-dev zlib1g-dev libgtest-dev libgmock-dev
-  libbenchmark-dev libcpp-httplib-dev
+  libcpp-httplib-dev
   python3-torch python3-numpy python3-pil   # the PyTorch reference of the parity tests
 )
 missing=()
