@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "ggml-cpu.h"
+#include "train/training-graph.h"
 
 namespace edgevln::stop {
 
@@ -186,14 +187,7 @@ HeadGraph build_head_graph(const HeadParameters& p, int rows, bool backward) {
     per_row = ggml_add(ctx, per_row,
                        ggml_scale(ctx, ggml_sqr(ctx, ggml_relu(ctx, d)), c.asymmetry - 1.0f));
   g.loss = ggml_sum(ctx, ggml_mul(ctx, per_row, g.row_weights));
-  ggml_set_output(g.loss);
-  ggml_build_forward_expand(g.graph, g.loss);
-  if (backward) {
-    ggml_set_loss(g.loss);
-    ggml_build_backward_expand(ctx, g.graph, nullptr);
-    for (ggml_tensor* t : p.trainable())
-      if (ggml_tensor* grad = ggml_graph_get_grad(g.graph, t)) ggml_set_output(grad);
-  }
+  train::expand_loss(ctx, g.graph, g.loss, backward, p.trainable());
   return g;
 }
 

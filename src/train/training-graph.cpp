@@ -106,18 +106,22 @@ SequenceGraph build_sequence_graph(const LlmWeights& weights, const GraphShape& 
   g.logits = ggml_mul_mat(ctx, lm_head, cur);
   ggml_set_output(g.logits);
   g.loss = ggml_cross_entropy_loss(ctx, g.logits, g.targets);
-  ggml_set_output(g.loss);
-  ggml_build_forward_expand(g.graph, g.loss);
-  if (shape.backward) {
-    ggml_set_loss(g.loss);
-    ggml_build_backward_expand(ctx, g.graph, nullptr);
-    std::vector<ggml_tensor*> with_grads = weights.tensors();
-    with_grads.push_back(g.input_rows);
-    if (g.output_rows) with_grads.push_back(g.output_rows);
-    for (ggml_tensor* t : with_grads)
-      if (ggml_tensor* grad = ggml_graph_get_grad(g.graph, t)) ggml_set_output(grad);
-  }
+  std::vector<ggml_tensor*> with_grads = weights.tensors();
+  with_grads.push_back(g.input_rows);
+  if (g.output_rows) with_grads.push_back(g.output_rows);
+  expand_loss(ctx, g.graph, g.loss, shape.backward, with_grads);
   return g;
+}
+
+void expand_loss(ggml_context* ctx, ggml_cgraph* graph, ggml_tensor* loss, bool backward,
+                 const std::vector<ggml_tensor*>& with_grads) {
+  ggml_set_output(loss);
+  ggml_build_forward_expand(graph, loss);
+  if (!backward) return;
+  ggml_set_loss(loss);
+  ggml_build_backward_expand(ctx, graph, nullptr);
+  for (ggml_tensor* t : with_grads)
+    if (ggml_tensor* grad = ggml_graph_get_grad(graph, t)) ggml_set_output(grad);
 }
 
 void free_sequence_graph(SequenceGraph& graph) {

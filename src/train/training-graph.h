@@ -38,6 +38,11 @@ struct SequenceGraph {
 // `backward`, input_rows, output_rows and every weight are parameters and the graph also
 // holds their gradients (ggml_graph_get_grad), marked as outputs.
 SequenceGraph build_sequence_graph(const LlmWeights& weights, const GraphShape& shape);
+
+// Ends a graph at `loss` (marked as output): its forward and, with `backward`, the backward
+// pass, with the gradients of `with_grads` marked as outputs so the allocator keeps them.
+void expand_loss(ggml_context* ctx, ggml_cgraph* graph, ggml_tensor* loss, bool backward,
+                 const std::vector<ggml_tensor*>& with_grads);
 void free_sequence_graph(SequenceGraph& graph);
 
 }  // namespace edgevln::train
