@@ -160,12 +160,10 @@ std::vector<int> graph_input_widths(const HeadConfig& c) {
 HeadGraph build_head_graph(const HeadParameters& p, int rows, bool backward) {
   const HeadConfig& c = p.config();
   HeadGraph g;
-  ggml_init_params params = {
-      ggml_tensor_overhead() * kGraphNodes + ggml_graph_overhead_custom(kGraphNodes, true), nullptr,
-      true};
-  g.ctx = ggml_init(params);
+  const train::GraphContext fresh = train::new_graph_context(kGraphNodes, backward);
+  g.ctx = fresh.ctx;
+  g.graph = fresh.graph;
   ggml_context* ctx = g.ctx;
-  g.graph = ggml_new_graph_custom(ctx, kGraphNodes, backward);
   for (int width : graph_input_widths(c))
     g.inputs.push_back(input(ctx, GGML_TYPE_F32, width, rows, "input"));
   g.targets = input(ctx, GGML_TYPE_F32, 1, rows, "targets");

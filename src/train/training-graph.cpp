@@ -62,12 +62,10 @@ SequenceGraph build_sequence_graph(const LlmWeights& weights, const GraphShape& 
   const LlmConfig& c = weights.config();
   const int n = shape.positions;
   SequenceGraph g;
-  ggml_init_params params = {
-      ggml_tensor_overhead() * kGraphNodes + ggml_graph_overhead_custom(kGraphNodes, true), nullptr,
-      true};
-  g.ctx = ggml_init(params);
+  const GraphContext fresh = new_graph_context(kGraphNodes, shape.backward);
+  g.ctx = fresh.ctx;
+  g.graph = fresh.graph;
   ggml_context* ctx = g.ctx;
-  g.graph = ggml_new_graph_custom(ctx, kGraphNodes, shape.backward);
 
   g.input_rows = new_input(ctx, GGML_TYPE_F32, c.n_embd, n, "input_rows");
   g.positions = new_input(ctx, GGML_TYPE_I32, n, 0, "positions");
@@ -111,6 +109,15 @@ SequenceGraph build_sequence_graph(const LlmWeights& weights, const GraphShape& 
   if (g.output_rows) with_grads.push_back(g.output_rows);
   expand_loss(ctx, g.graph, g.loss, shape.backward, with_grads);
   return g;
+}
+
+GraphContext new_graph_context(size_t nodes, bool backward) {
+  ggml_init_params params = {
+      ggml_tensor_overhead() * nodes + ggml_graph_overhead_custom(nodes, true), nullptr, true};
+  GraphContext fresh;
+  fresh.ctx = ggml_init(params);
+  fresh.graph = ggml_new_graph_custom(fresh.ctx, nodes, backward);
+  return fresh;
 }
 
 void expand_loss(ggml_context* ctx, ggml_cgraph* graph, ggml_tensor* loss, bool backward,

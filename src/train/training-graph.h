@@ -39,6 +39,14 @@ struct SequenceGraph {
 // holds their gradients (ggml_graph_get_grad), marked as outputs.
 SequenceGraph build_sequence_graph(const LlmWeights& weights, const GraphShape& shape);
 
+// A fresh no_alloc context with room for `nodes` tensors and one graph of `nodes` nodes, with
+// gradients when `backward`: `graph` lives in `ctx`.
+struct GraphContext {
+  ggml_context* ctx = nullptr;
+  ggml_cgraph* graph = nullptr;
+};
+GraphContext new_graph_context(size_t nodes, bool backward);
+
 // Ends a graph at `loss` (marked as output): its forward and, with `backward`, the backward
 // pass, with the gradients of `with_grads` marked as outputs so the allocator keeps them.
 void expand_loss(ggml_context* ctx, ggml_cgraph* graph, ggml_tensor* loss, bool backward,
