@@ -26,6 +26,9 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option("--seed", opts->seed, "random seed")->capture_default_str();
   cmd->add_option("--llm-layers", opts->llm_layers, "override the preset's LLM depth");
   cmd->add_option("--vision-layers", opts->vision_layers, "override the preset's tower depth");
+  cmd->add_option(
+      "--vision-image-size", opts->vision_image_size,
+      "override the preset's image size (random tower; pooled to ceil(grid/2)^2 tokens)");
   cmd->add_option("--vocab", opts->vocab_path, "Qwen2 tokenizer GGUF (default: the bundle's)");
   cmd->add_flag("--tied-output", opts->tied_output, "no output.weight: the LM head is token_embd");
   cmd->add_option("--llm-init-std", opts->llm_init_std,

@@ -18,6 +18,7 @@ void add_serve_command(CLI::App& app);
 void add_bench_command(CLI::App& app);  // bench (and its hidden per-configuration child)
 void add_train_backbone_command(CLI::App& app);
 void add_whiten_vision_command(CLI::App& app);
+void add_train_vision_command(CLI::App& app);
 void add_stop_head_command(CLI::App& app);  // collect, train, tune, replay, init
 
 // Set by a command whose run found problems it already reported (exit status 1).

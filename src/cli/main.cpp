@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   edgevln::cli::add_bench_command(app);
   edgevln::cli::add_train_backbone_command(app);
   edgevln::cli::add_whiten_vision_command(app);
+  edgevln::cli::add_train_vision_command(app);
   edgevln::cli::add_stop_head_command(app);
 
   try {

@@ -140,6 +140,8 @@ InspectReport inspect_files(const std::vector<std::string>& paths) {
             << c.projection_dim << " (GELU " << c.projector_gelu << "); pooling " << c.pooling_mode
             << " " << c.patch_grid() << "x" << c.patch_grid() << " -> " << c.pooled_grid << "x"
             << c.pooled_grid << " = " << c.tokens_per_frame() << " tokens/frame\n";
+        if (file.has_key("edgevln.train.vision"))
+          out << "  trained by train-vision: " << file.get_string("edgevln.train.vision") << "\n";
         describe_parts(file, out);
         vision = std::make_unique<VisionConfig>(c);
         vision_path = path;

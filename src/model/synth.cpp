@@ -122,6 +122,8 @@ std::string recipe(const SynthOptions& o, const std::string& part) {
          ";ffn=" + ggml_type_name(o.ffn_type) + ";weights=" + ggml_type_name(o.weight_type) +
          ";layers=" + std::to_string(o.llm_layers) +
          ";vision_layers=" + std::to_string(o.vision_layers) + (o.tied_output ? ";tied" : "") +
+         (part != "llm" && o.vision_image_size ? ";image=" + std::to_string(o.vision_image_size)
+                                               : "") +
          (part == "llm" && o.llm_init_std != 0.02f ? ";std=" + std::to_string(o.llm_init_std)
                                                    : "") +
          (part == "llm" && o.llm_local_heads ? ";local_heads" : "") +
@@ -454,6 +456,14 @@ SynthResult synthesize_backbone(const SynthOptions& options, const ProgressFn& p
   if (options.vision_layers) {
     preset.vision.layers_stored = options.vision_layers;
     preset.vision.feature_layer = options.vision_layers;
+  }
+  if (options.vision_image_size) {
+    if (options.vision_init != SynthOptions::VisionInit::Random)
+      throw Error("synth: --vision-image-size applies to the random tower only");
+    if (options.vision_image_size < preset.vision.patch)
+      throw Error("synth: --vision-image-size " + std::to_string(options.vision_image_size) +
+                  " is smaller than one patch (" + std::to_string(preset.vision.patch) + ")");
+    preset.vision.image = options.vision_image_size;
   }
   std::filesystem::create_directories(options.out_dir);
   SynthResult result;

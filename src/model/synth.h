@@ -22,6 +22,10 @@ struct SynthOptions {
   // Overrides of the preset's LLM depth, for mid-size benchmarks (0 = preset).
   uint32_t llm_layers = 0;
   uint32_t vision_layers = 0;  // likewise for the vision tower (stored = used)
+  // Overrides the preset's image size (0 = preset), with StreamVLN's pooling of the larger patch
+  // grid (ceil(grid / 2) per side): tiny at 224 runs 16x16 patches into 8x8 = 64 tokens per
+  // frame. Random towers only.
+  uint32_t vision_image_size = 0;
   // No output.weight: the LLM's output projection is its token embedding (as llama.cpp reads it).
   bool tied_output = false;
   // Standard deviation of the LLM's random matrices (uniform). 0.02 is GPT-2's choice for

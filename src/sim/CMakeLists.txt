@@ -13,4 +13,5 @@ target_sources(edgevln PRIVATE
   renderer.cpp
   scene.cpp
   shortest-path-follower.cpp
+  surface-labels.cpp
   top-down-map.cpp)

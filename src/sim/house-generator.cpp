@@ -29,16 +29,20 @@ const std::vector<NamedColour>& wall_palette() {
   return p;
 }
 
-NamedColour colour(const std::string& name) {
+const std::vector<NamedColour>& object_palette() {
   static const std::vector<NamedColour> p = {
       {"red", {180, 40, 36}},     {"blue", {40, 70, 170}},    {"green", {46, 128, 60}},
       {"yellow", {222, 190, 40}}, {"white", {235, 235, 230}}, {"black", {35, 35, 38}},
       {"brown", {112, 72, 40}},   {"grey", {128, 128, 132}},  {"orange", {222, 120, 30}},
       {"purple", {110, 54, 140}}, {"beige", {210, 190, 150}}, {"pink", {220, 130, 160}},
       {"wooden", {150, 104, 60}}, {"silver", {175, 178, 185}}};
-  for (const auto& c : p)
+  return p;
+}
+
+NamedColour colour(const std::string& name) {
+  for (const auto& c : object_palette())
     if (name == c.name) return c;
-  return p[0];
+  return object_palette()[0];
 }
 
 enum class Placement { Wall, Centre };
@@ -684,6 +688,28 @@ House generate_house(int number) {
   build_walls(&house);
   furnish(rng, &house);
   return house;
+}
+
+const std::vector<std::string>& furniture_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> all;
+    for (int t = 0; t < kRoomTypeCount; ++t)
+      for (const Item& item : catalogue(static_cast<RoomType>(t)))
+        if (std::find(all.begin(), all.end(), item.name) == all.end()) all.push_back(item.name);
+    return all;
+  }();
+  return names;
+}
+
+const std::vector<std::string>& colour_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> all;
+    for (const auto* palette : {&object_palette(), &wall_palette()})
+      for (const NamedColour& c : *palette)
+        if (std::find(all.begin(), all.end(), c.name) == all.end()) all.push_back(c.name);
+    return all;
+  }();
+  return names;
 }
 
 }  // namespace edgevln::sim

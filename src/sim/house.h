@@ -22,6 +22,7 @@ enum class RoomType {
   DiningRoom,
   LaundryRoom
 };
+inline constexpr int kRoomTypeCount = 8;
 const char* room_type_name(RoomType type);  // "bedroom", "living room", ...
 
 struct Rgb {

@@ -47,6 +47,11 @@ struct Crossing {
   int room;  // room on the camera's side of a wall face
 };
 
+// A wall face along the wall's long axis is a room's wall; an end face is a door jamb.
+bool long_wall_face(const Solid& s, const Crossing& h) {
+  return (std::abs(h.nx) > 0.5) == (s.box.width() < s.box.depth());
+}
+
 Colour floor_colour(const Room& room, double x, double z, uint32_t seed) {
   const Colour base = of(room.floor_colour);
   const double s = room.pattern_scale;
@@ -108,6 +113,14 @@ Renderer::Renderer(const House& house) : house_(house) {
       room_grid_[static_cast<size_t>(j) * static_cast<size_t>(grid_w_) + static_cast<size_t>(i)] =
           house.room_at(
               {grid_bounds_.x0 + (i + 0.5) * kRoomCell, grid_bounds_.z0 + (j + 0.5) * kRoomCell});
+  furniture_surface_.assign(house.solids.size(), kNoLabel);
+  furniture_colour_.assign(house.solids.size(), kNoLabel);
+  for (size_t si = 0; si < house.solids.size(); ++si) {
+    const int f = house.solids[si].furniture;
+    if (house.solids[si].kind != SolidKind::Furniture || f < 0) continue;
+    furniture_surface_[si] = furniture_class(house.furniture[static_cast<size_t>(f)].name);
+    furniture_colour_[si] = colour_class(house.furniture[static_cast<size_t>(f)].colour_name);
+  }
 }
 
 int Renderer::room_lookup(Vec2 p) const {
@@ -128,7 +141,7 @@ Observation Renderer::observe(const AgentState& state, const CameraConfig& camer
 }
 
 void Renderer::render(const AgentState& state, const CameraConfig& camera, Image* rgb,
-                      DepthImage* depth) const {
+                      DepthImage* depth, SurfaceLabels* labels) const {
   const Intrinsics k = camera_intrinsics(camera);
   const int W = camera.width, H = camera.height;
   if (rgb) {
@@ -141,6 +154,16 @@ void Renderer::render(const AgentState& state, const CameraConfig& camera, Image
     depth->height = H;
     depth->metres.assign(static_cast<size_t>(W) * static_cast<size_t>(H), 0.0f);
   }
+  if (labels) {
+    labels->width = W;
+    labels->height = H;
+    for (auto* plane : {&labels->surface, &labels->room, &labels->colour})
+      plane->assign(static_cast<size_t>(W) * static_cast<size_t>(H), kNoLabel);
+  }
+  const auto room_type = [&](int room) {
+    return room >= 0 ? static_cast<uint8_t>(house_.rooms[static_cast<size_t>(room)].type)
+                     : kNoLabel;
+  };
   const double ch = state.position[1] + camera.height_m;  // camera height in world
   const double floor_y = state.position[1], ceil_y = state.position[1] + house_.ceiling_height;
   const Vec2 c = floor_point(state.position);
@@ -260,8 +283,32 @@ void Renderer::render(const AgentState& state, const CameraConfig& camera, Image
         if (z < camera.min_depth_m) z = camera.min_depth_m;
         depth->metres[px] = static_cast<float>(z);
       }
-      if (!rgb) continue;
       const Vec2 p = c + d * best;
+      if (labels && kind != 0) {
+        uint8_t surface = kind == 1 ? kFloor : kCeiling, colour = kNoLabel;
+        int room = -1;
+        if (kind >= 3) {
+          const Solid& s = house_.solids[static_cast<size_t>(hit->solid)];
+          const bool long_face = kind == 3 && s.kind == SolidKind::Wall && long_wall_face(s, *hit);
+          if (s.kind == SolidKind::Furniture) {
+            surface = furniture_surface_[static_cast<size_t>(hit->solid)];
+            colour = furniture_colour_[static_cast<size_t>(hit->solid)];
+            room = s.furniture >= 0 ? house_.furniture[static_cast<size_t>(s.furniture)].room : -1;
+          } else if (long_face && hit->room >= 0) {
+            surface = kWall;
+            room = hit->room;
+            colour = colour_class(house_.rooms[static_cast<size_t>(room)].wall_colour_name);
+          } else {
+            surface = kDoorFrame;
+            room = hit->room;
+          }
+        }
+        if (room < 0) room = room_lookup(p);
+        labels->surface[px] = surface;
+        labels->room[px] = room_type(room);
+        labels->colour[px] = colour;
+      }
+      if (!rgb) continue;
       const double y = ch + sl * best;
       Colour col{0, 0, 0};
       double shade = 1.0;
@@ -281,10 +328,7 @@ void Renderer::render(const AgentState& state, const CameraConfig& camera, Image
             col = of(s.colour);
             if (s.y1 - y < 0.03 || y - s.y0 < 0.02) col = scale(col, 0.7);  // edges read as lines
           } else {
-            // A wall face along the wall's long axis is the room's wall; an end face is a door
-            // jamb.
-            const bool long_face = (std::abs(hit->nx) > 0.5) == (s.box.width() < s.box.depth());
-            if (long_face && hit->room >= 0) {
+            if (long_wall_face(s, *hit) && hit->room >= 0) {
               const double along = std::abs(hit->nx) > 0.5 ? p.z : p.x;
               col = wall_colour(house_.rooms[static_cast<size_t>(hit->room)], along, y - floor_y,
                                 seed);

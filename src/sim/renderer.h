@@ -12,15 +12,17 @@
 #include "edgevln/edgevln.h"
 #include "sim/camera.h"
 #include "sim/house.h"
+#include "sim/surface-labels.h"
 
 namespace edgevln::sim {
 
 class Renderer {
  public:
   explicit Renderer(const House& house);  // the house must outlive the renderer
-  // Renders RGB and/or metric z-depth (either pointer may be null) for the agent's camera.
-  void render(const AgentState& state, const CameraConfig& camera, Image* rgb,
-              DepthImage* depth) const;
+  // Renders RGB, metric z-depth and/or the surface labels (any pointer may be null) for the
+  // agent's camera.
+  void render(const AgentState& state, const CameraConfig& camera, Image* rgb, DepthImage* depth,
+              SurfaceLabels* labels = nullptr) const;
   Observation observe(const AgentState& state, const CameraConfig& camera) const;
 
  private:
@@ -31,6 +33,8 @@ class Renderer {
   Rect grid_bounds_;
   int grid_w_ = 0, grid_h_ = 0;
   std::vector<int> room_grid_;
+  // Per solid: its surface class and colour class when it is furniture.
+  std::vector<uint8_t> furniture_surface_, furniture_colour_;
 };
 
 }  // namespace edgevln::sim

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "ggml-cpu.h"
+#include "train/differentiable-ops.h"
 #include "train/training-graph.h"
 
 namespace edgevln::stop {
@@ -25,14 +26,9 @@ ggml_tensor* affine(ggml_context* ctx, const HeadParameters& p, const std::strin
   return ggml_add(ctx, ggml_mul_mat(ctx, p.tensor(name + ".weight"), x), p.tensor(name + ".bias"));
 }
 
-// nn.LayerNorm over each row: RMSNorm of the centred row equals (x - mean) / sqrt(var + eps).
-// The mean is sum_rows / n: ggml's backward of ggml_mean handles a scalar result only.
 ggml_tensor* layer_norm(ggml_context* ctx, const HeadParameters& p, const std::string& name,
                         ggml_tensor* x, float eps) {
-  const float inv = -1.0f / static_cast<float>(x->ne[0]);
-  ggml_tensor* centred = ggml_add(ctx, x, ggml_scale(ctx, ggml_sum_rows(ctx, x), inv));
-  return ggml_add(ctx, ggml_mul(ctx, ggml_rms_norm(ctx, centred, eps), p.tensor(name + ".weight")),
-                  p.tensor(name + ".bias"));
+  return train::layer_norm(ctx, x, p.tensor(name + ".weight"), p.tensor(name + ".bias"), eps);
 }
 
 ggml_tensor* mlp_logits(ggml_context* ctx, const HeadParameters& p, const HeadGraph& g, int rows) {
@@ -177,7 +173,7 @@ HeadGraph build_head_graph(const HeadParameters& p, int rows, bool backward) {
 
   ggml_tensor* z =
       c.kind == HeadKind::Latte ? latte_logits(ctx, p, g, rows) : mlp_logits(ctx, p, g, rows);
-  g.ranks = ggml_exp(ctx, ggml_sub(ctx, z, ggml_softplus(ctx, z)));  // sigmoid, differentiable
+  g.ranks = train::sigmoid(ctx, z);
   ggml_set_output(g.ranks);
   ggml_tensor* d = ggml_sub(ctx, g.ranks, g.targets);
   ggml_tensor* per_row = ggml_sqr(ctx, d);

@@ -1,8 +1,7 @@
 // A stop head as ggml tensors and graphs, for training: the parameters in one CPU buffer (the
 // optimizer updates them in place), and a graph over a batch of rows that computes the same
 // function as the inference code (head-network.h) from the same standardised inputs, plus the
-// loss. Ops ggml cannot differentiate are composed: LayerNorm = RMSNorm of the centred row,
-// sigmoid(z) = exp(z - softplus(z)).
+// loss. Ops ggml cannot differentiate are composed (train/differentiable-ops.h).
 #pragma once
 
 #include <map>

@@ -6,15 +6,14 @@
 #include <cstdio>
 #include <limits>
 #include <numeric>
-#include <thread>
 
 #include "common/append-file.h"
 #include "common/atomic-file.h"
 #include "common/splitmix64.h"
 #include "eval/evaluator.h"
 #include "eval/gzip-file.h"
-#include "ggml-cpu.h"
 #include "train/checkpoint.h"
+#include "train/learning-curve.h"
 
 namespace edgevln::stop {
 
@@ -132,25 +131,15 @@ double mean_loss_of(HeadComputer& computer, const HeadConfig& c,
 
 HeadComputer::HeadComputer(const HeadConfig& config, const HeadWeights& weights, int rows,
                            int threads, bool trainable)
-    : params_(config, weights), rows_(rows) {
+    : params_(config, weights), rows_(rows), cpu_(threads, 2, "stop head") {
   try {
-    backend_ = ggml_backend_cpu_init();
-    if (!backend_) throw Error("stop head: cannot initialise ggml's CPU backend");
-    ggml_backend_cpu_set_n_threads(
-        backend_, threads > 0
-                      ? threads
-                      : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+    const std::string what = "the head's graphs of " + std::to_string(rows) + " rows";
     forward_ = build_head_graph(params_, rows, false);
-    forward_alloc_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
-    bool allocated = ggml_gallocr_alloc_graph(forward_alloc_, forward_.graph);
+    cpu_.allocate(0, forward_.graph, what);
     if (trainable) {
       backward_ = build_head_graph(params_, rows, true);
-      backward_alloc_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
-      allocated = allocated && ggml_gallocr_alloc_graph(backward_alloc_, backward_.graph);
+      cpu_.allocate(1, backward_.graph, what);
     }
-    if (!allocated)
-      throw Error("stop head: cannot allocate the head's graphs of " + std::to_string(rows) +
-                  " rows");
   } catch (...) {
     release();  // a throwing constructor runs no destructor
     throw;
@@ -162,13 +151,8 @@ HeadComputer::~HeadComputer() {
 }
 
 void HeadComputer::release() {
-  if (forward_alloc_) ggml_gallocr_free(forward_alloc_);
-  if (backward_alloc_) ggml_gallocr_free(backward_alloc_);
-  forward_alloc_ = backward_alloc_ = nullptr;
   if (forward_.ctx) free_head_graph(forward_);
   if (backward_.ctx) free_head_graph(backward_);
-  if (backend_) ggml_backend_free(backend_);
-  backend_ = nullptr;
 }
 
 void HeadComputer::fill(const HeadGraph& g, const HeadBatch& b) {
@@ -193,8 +177,7 @@ double HeadComputer::compute(const HeadBatch& batch, std::vector<float>* ranks,
   HeadGraph& g = optimizer ? backward_ : forward_;
   if (optimizer) ggml_graph_reset(g.graph);  // the loss's gradient is 1, every other 0
   fill(g, batch);
-  if (ggml_backend_graph_compute(backend_, g.graph) != GGML_STATUS_SUCCESS)
-    throw Error("stop head: ggml could not compute the head graph");
+  cpu_.compute(g.graph);
   float loss = 0;
   ggml_backend_tensor_get(g.loss, &loss, 0, sizeof(float));
   if (ranks) {
@@ -297,22 +280,7 @@ HeadTrainReport train_stop_head(const Collection& col, const HeadTrainOptions& o
       throw Error(checkpoint + ": seed " + std::to_string(counters.seed) + ", expected " +
                   std::to_string(o.seed));
   }
-  // Curve lines of epochs the checkpoint does not hold are redone.
-  {
-    std::string kept;
-    for (const std::string& line : read_complete_lines(curve, true)) {
-      if (line.empty()) continue;
-      json j;
-      try {
-        j = json::parse(line);
-      } catch (const json::exception& e) {
-        throw Error(curve + ": a line that is not JSON (" + e.what() + "); remove " + o.out_dir +
-                    " to start over");
-      }
-      if (j.value("epoch", int64_t{-1}) < counters.epoch) kept += line + "\n";
-    }
-    write_file_atomic(curve, kept);
-  }
+  train::keep_curve_before(curve, "epoch", counters.epoch, o.out_dir);
 
   const auto provenance = [&](int epochs, double test_loss) {
     return json({{"collections", col.where()},

@@ -12,12 +12,11 @@
 #include <string>
 #include <vector>
 
-#include "ggml-alloc.h"
-#include "ggml-backend.h"
 #include "stop/collection-file.h"
 #include "stop/head-dataset.h"
 #include "stop/head-graph.h"
 #include "train/adamw.h"
+#include "train/cpu-graphs.h"
 
 namespace edgevln::stop {
 
@@ -43,9 +42,8 @@ class HeadComputer {
 
   HeadParameters params_;
   int rows_;
-  ggml_backend_t backend_ = nullptr;
+  train::CpuGraphs cpu_;
   HeadGraph forward_, backward_;
-  ggml_gallocr_t forward_alloc_ = nullptr, backward_alloc_ = nullptr;
 };
 
 struct HeadTrainOptions {

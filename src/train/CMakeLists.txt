@@ -1,6 +1,8 @@
-target_sources(edgevln PRIVATE adamw.cpp backbone-trainer.cpp checkpoint.cpp free-space-frames.cpp
-                               imitation-run.cpp
+target_sources(edgevln PRIVATE adamw.cpp backbone-trainer.cpp checkpoint.cpp cpu-graphs.cpp differentiable-ops.cpp f32-tensors.cpp
+                               free-space-frames.cpp labelled-frames.cpp
+                               imitation-run.cpp learning-curve.cpp
                                llm-export.cpp llm-weights.cpp reference-model.cpp
                                rollout-recorder.cpp sequence-check.cpp sequence-segments.cpp
-                               training-graph.cpp vision-whitening.cpp window-collection.cpp
+                               training-graph.cpp vision-graph.cpp vision-labels.cpp
+                               vision-trainer.cpp vision-whitening.cpp window-collection.cpp
                                window-sequences.cpp)

@@ -10,10 +10,9 @@
 #include <thread>
 
 #include "common/splitmix64.h"
-#include "ggml-alloc.h"
-#include "ggml-cpu.h"
 #include "model/gguf-file.h"
 #include "train/checkpoint.h"
+#include "train/cpu-graphs.h"
 #include "train/llm-weights.h"
 #include "train/sequence-check.h"
 #include "train/training-graph.h"
@@ -59,7 +58,6 @@ double cross_entropy(const float* row, size_t columns, int column) {
 class GgmlBackboneTrainer final : public BackboneTrainer {
  public:
   GgmlBackboneTrainer(const std::string& init_gguf, const TrainerOptions& options);
-  ~GgmlBackboneTrainer() override;
 
   const LlmConfig& config() const override { return weights_.config(); }
   int64_t step() const override { return optimizer_.steps(); }
@@ -91,8 +89,7 @@ class GgmlBackboneTrainer final : public BackboneTrainer {
   LlmWeights weights_;
   AdamW optimizer_;
   TrainingCounters counters_;
-  ggml_backend_t backend_ = nullptr;
-  ggml_gallocr_t allocator_ = nullptr;
+  CpuGraphs cpu_;
 };
 
 GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
@@ -100,7 +97,8 @@ GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
     : options_(options),
       init_(init_gguf),
       weights_(init_),
-      optimizer_(weights_.tensors(), options.optimizer) {
+      optimizer_(weights_.tensors(), options.optimizer),
+      cpu_(options.threads, 1, init_gguf) {
   const auto n_vocab = static_cast<int64_t>(weights_.config().n_vocab);
   for (size_t i = 0; i < options_.candidates.size(); ++i) {
     const int32_t t = options_.candidates[i];
@@ -117,17 +115,6 @@ GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
     throw Error("trainer: accumulation is " + std::to_string(options_.accumulation) +
                 ", expected >= 1 sequence per optimizer step");
   counters_.seed = options_.seed;
-  backend_ = ggml_backend_cpu_init();
-  const int threads = options_.threads > 0
-                          ? options_.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  ggml_backend_cpu_set_n_threads(backend_, threads);
-  allocator_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
-}
-
-GgmlBackboneTrainer::~GgmlBackboneTrainer() {
-  ggml_gallocr_free(allocator_);
-  ggml_backend_free(backend_);
 }
 
 void GgmlBackboneTrainer::fill_inputs(const SequenceGraph& g, const TrainingSequence& s,
@@ -203,13 +190,11 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
   SequenceGraph g = build_sequence_graph(weights_, shape);
   PassResult result;
   try {
-    if (!ggml_gallocr_alloc_graph(allocator_, g.graph))
-      throw Error(where + ": cannot allocate the compute graph of " +
-                  std::to_string(shape.positions) + " positions");
+    cpu_.allocate(0, g.graph,
+                  "the training graph of " + std::to_string(shape.positions) + " positions");
     if (backward) ggml_graph_reset(g.graph);  // loss gradient 1
     fill_inputs(g, s, label);
-    if (ggml_backend_graph_compute(backend_, g.graph) != GGML_STATUS_SUCCESS)
-      throw Error(where + ": ggml could not compute the training graph");
+    cpu_.compute(g.graph);
     const auto columns = static_cast<size_t>(g.logits->ne[0]);
     std::vector<float> all_rows(columns * label.positions.size());
     ggml_backend_tensor_get(g.logits, all_rows.data(), 0, all_rows.size() * sizeof(float));

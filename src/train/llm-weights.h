@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "ggml-backend.h"
 #include "ggml.h"
 #include "model/backbone-format.h"
+#include "train/f32-tensors.h"
 
 namespace edgevln::train {
 
@@ -20,9 +20,6 @@ class LlmWeights {
  public:
   // Dequantizes whatever types the file holds (F16, BF16, quantized) to F32.
   explicit LlmWeights(const GgufFile& file);
-  ~LlmWeights();
-  LlmWeights(const LlmWeights&) = delete;
-  LlmWeights& operator=(const LlmWeights&) = delete;
 
   const LlmConfig& config() const { return config_; }
   bool tied_output() const { return output_ == nullptr; }
@@ -32,20 +29,14 @@ class LlmWeights {
   ggml_tensor* output_norm() const { return output_norm_; }
   const std::vector<LayerWeights>& layers() const { return layers_; }
   // Every stored tensor (output.weight only when untied), in the init file's order.
-  const std::vector<ggml_tensor*>& tensors() const { return tensors_; }
+  const std::vector<ggml_tensor*>& tensors() const { return tensors_.all(); }
   ggml_tensor* find(const std::string& name) const;  // throws naming the tensor
 
  private:
   LlmConfig config_;
-  ggml_context* ctx_ = nullptr;
-  ggml_backend_buffer_t buffer_ = nullptr;
+  F32Tensors tensors_;
   ggml_tensor *token_embd_ = nullptr, *output_ = nullptr, *output_norm_ = nullptr;
   std::vector<LayerWeights> layers_;
-  std::vector<ggml_tensor*> tensors_;
 };
-
-inline float* f32_data(ggml_tensor* t) {
-  return static_cast<float*>(t->data);
-}
 
 }  // namespace edgevln::train

@@ -2,11 +2,18 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
+#include <chrono>
 #include <cstdio>
+#include <functional>
 #include <string>
+#include <thread>
+#include <vector>
 
 namespace edgevln::test {
 
@@ -26,6 +33,24 @@ inline CliRun run(const std::string& args) {
   const int raw = pclose(pipe);
   result.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
   return result;
+}
+
+// Starts the executable with `args` and kills it with SIGKILL, as a crash or a power cut would,
+// once `ready` holds (polled every 2 ms) or after `seconds`.
+inline void kill_when(std::vector<std::string> args, const std::function<bool()>& ready,
+                      int seconds = 60) {
+  args.insert(args.begin(), EDGEVLN_CLI);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, EDGEVLN_CLI, nullptr, nullptr, argv.data(), environ), 0);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  while (!ready() && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
 }
 
 // Exit status 1 with one "error: " line holding `fragment`.

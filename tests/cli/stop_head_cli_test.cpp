@@ -2,15 +2,10 @@
 // collect, train, inspect, tune, replay, then eval, run and bench with the head; and the
 // clear errors of bad input.
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
 
-#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <thread>
 
 #include "cli/cli-support.h"
 #include "common/atomic-file.h"
@@ -150,22 +145,10 @@ TEST(StopHeadCli, KilledTrainingResumesToTheUninterruptedHead) {
   ASSERT_EQ(r.status, 0) << r.output;
   for (int trial = 0; trial < 3; ++trial) {
     const std::string out = dir + "/killed-" + std::to_string(trial);
-    std::vector<std::string> words = {EDGEVLN_CLI,  "stop-head", "train",      "--collection",
-                                      dir + "/own", "--kind",    "mlp-hidden", "--rollouts",
-                                      "all",        "--epochs",  "12",         "--patience",
-                                      "12",         "--out",     out};
-    std::vector<char*> argv;
-    for (auto& w : words) argv.push_back(w.data());
-    argv.push_back(nullptr);
-    pid_t pid = 0;
-    ASSERT_EQ(posix_spawn(&pid, EDGEVLN_CLI, nullptr, nullptr, argv.data(), environ), 0);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (lines_of(out + "/curve.jsonl").size() < static_cast<size_t>(1 + trial) &&
-           std::chrono::steady_clock::now() < deadline)
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    kill(pid, SIGKILL);
-    int status = 0;
-    waitpid(pid, &status, 0);
+    edgevln::test::kill_when(
+        {"stop-head", "train", "--collection", dir + "/own", "--kind", "mlp-hidden", "--rollouts",
+         "all", "--epochs", "12", "--patience", "12", "--out", out},
+        [&] { return lines_of(out + "/curve.jsonl").size() >= static_cast<size_t>(1 + trial); });
     r = run(train + out);
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_EQ(edgevln::read_file(out + "/head.gguf"),

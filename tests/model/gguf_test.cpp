@@ -221,6 +221,30 @@ TEST(Backbone, SynthTinyValidatesAndSwappedRolesAreRejected) {
   expect_error([&] { read_vision_config(llm); }, "expected 'clip'");
 }
 
+// A larger image runs a larger patch grid, pooled as StreamVLN pools it, through the encoder.
+TEST(Backbone, SynthImageSizeOverrideGivesTheLargerGrid) {
+  SynthOptions o;
+  o.preset = "micro";
+  o.write_llm = false;
+  o.vision_image_size = 70;  // 5x5 patches of 14, pooled to 3x3
+  o.out_dir = test::scratch_dir("synth-image-70");
+  const auto files = synthesize_backbone(o);
+  const auto vc = read_vision_config(GgufFile(files.vision_path));
+  EXPECT_EQ(vc.patch_grid(), 5u);
+  EXPECT_EQ(vc.tokens_per_frame(), 9u);
+  auto encoder = VisionEncoder::load(files.vision_path);
+  Image image;
+  image.width = 40;
+  image.height = 30;
+  image.rgb.assign(40 * 30 * 3, 90);
+  EXPECT_EQ(encoder->encode(image).size(), 9u * vc.projection_dim);
+  o.vision_init = SynthOptions::VisionInit::Located;
+  expect_error([&] { synthesize_backbone(o); }, "random tower only");
+  o.vision_init = SynthOptions::VisionInit::Random;
+  o.vision_image_size = 10;
+  expect_error([&] { synthesize_backbone(o); }, "smaller than one patch");
+}
+
 // Every field away from the tiny preset's value (within what its tensors allow), written by
 // write_*_config onto the tiny tensors, must read back unchanged.
 TEST(Backbone, WrittenConfigReadsBackTheSame) {

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "sim/house-generator.h"
 #include "sim/renderer.h"
 
 namespace edgevln::sim {
@@ -204,6 +205,80 @@ TEST(Renderer, NestedPartsTakeTheNearestHit) {
   }
   ASSERT_GE(row, 0);
   EXPECT_NEAR(d.metres[static_cast<size_t>(row * 64 + 32)], 2.5, 1e-4);
+}
+
+}  // namespace
+}  // namespace edgevln::sim
+
+namespace edgevln::sim {
+namespace {
+
+TEST(Renderer, SurfaceLabelsNameWhatEachPixelShows) {
+  House h = test_house(true);
+  h.rooms[0].type = RoomType::Kitchen;
+  h.rooms[0].wall_colour_name = "teal";
+  Furniture sofa;  // the blue box of OcclusionOrder, named
+  sofa.name = "sofa";
+  sofa.colour_name = "blue";
+  sofa.room = 0;
+  h.furniture.push_back(sofa);
+  h.solids[4].furniture = 0;
+  const Renderer r(h);
+  CameraConfig c;
+  c.width = 64;
+  c.height = 48;
+  DepthImage d;
+  SurfaceLabels labels;
+  r.render(at(5, 9, 0), c, nullptr, &d, &labels);
+  ASSERT_EQ(labels.width, 64);
+  ASSERT_EQ(labels.surface.size(), 64u * 48u);
+  const auto at_pixel = [&](int u, int v) { return static_cast<size_t>(v * 64 + u); };
+  // The box ahead is the blue sofa of the kitchen.
+  EXPECT_EQ(labels.surface[at_pixel(32, 24)], furniture_class("sofa"));
+  EXPECT_EQ(surface_class_name(labels.surface[at_pixel(32, 24)]), "sofa");
+  EXPECT_EQ(labels.colour[at_pixel(32, 24)], colour_class("blue"));
+  EXPECT_EQ(labels.room[at_pixel(32, 24)], static_cast<uint8_t>(RoomType::Kitchen));
+  // The outer columns see the teal walls beside it, the corners the floor and the ceiling;
+  // the unnamed cylinder has no class. Every label agrees with the depth: a floor pixel lies
+  // below the horizon, a ceiling pixel above it.
+  EXPECT_EQ(labels.surface[at_pixel(0, 24)], kWall);
+  EXPECT_EQ(labels.colour[at_pixel(0, 24)], colour_class("teal"));
+  EXPECT_EQ(labels.surface[at_pixel(0, 47)], kFloor);
+  EXPECT_EQ(labels.surface[at_pixel(0, 0)], kCeiling);
+  EXPECT_EQ(labels.colour[at_pixel(0, 47)], kNoLabel);
+  int walls = 0;
+  for (int v = 0; v < 48; ++v)
+    for (int u = 0; u < 64; ++u) {
+      const uint8_t s = labels.surface[at_pixel(u, v)];
+      if (s == kFloor) {
+        EXPECT_GE(v, 24) << u << "," << v;
+      }
+      if (s == kCeiling) {
+        EXPECT_LT(v, 24) << u << "," << v;
+      }
+      if (s == kWall) {
+        EXPECT_NE(labels.colour[at_pixel(u, v)], kNoLabel);
+      }
+      walls += s == kWall;
+      EXPECT_EQ(labels.room[at_pixel(u, v)], static_cast<uint8_t>(RoomType::Kitchen));
+    }
+  EXPECT_GT(walls, 64);
+  // Rendering the labels changes nothing else.
+  DepthImage alone;
+  r.render(at(5, 9, 0), c, nullptr, &alone);
+  EXPECT_EQ(alone.metres, d.metres);
+}
+
+TEST(Renderer, GeneratedHousesLabelEveryFurnitureKindTheyPlace) {
+  EXPECT_EQ(surface_class_count(),
+            kFirstFurnitureClass + static_cast<int>(furniture_names().size()));
+  EXPECT_EQ(furniture_class("no such thing"), kNoLabel);
+  const House h = generate_house(3);
+  for (const Furniture& f : h.furniture) {
+    EXPECT_NE(furniture_class(f.name), kNoLabel) << f.name;
+    EXPECT_NE(colour_class(f.colour_name), kNoLabel) << f.colour_name;
+  }
+  for (const Room& room : h.rooms) EXPECT_NE(colour_class(room.wall_colour_name), kNoLabel);
 }
 
 }  // namespace
