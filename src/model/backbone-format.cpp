@@ -243,4 +243,12 @@ void write_vision_config(GgufWriter& w, const VisionConfig& c) {
   w.set_u32(keys::kPoolingGrid, c.pooled_grid);
 }
 
+std::string backbone_pair_mismatch(const std::string& llm_path, uint32_t n_embd,
+                                   const std::string& vision_path, uint32_t projection_dim) {
+  if (projection_dim == n_embd) return "";
+  return vision_path + ": clip.vision.projection_dim: " + std::to_string(projection_dim) +
+         " does not match the LLM's qwen2.embedding_length " + std::to_string(n_embd) + " (" +
+         llm_path + ")";
+}
+
 }  // namespace edgevln

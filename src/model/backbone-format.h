@@ -70,6 +70,10 @@ TrainedDecoding read_trained_decoding(const GgufFile& file);
 LlmConfig read_llm_config(const GgufFile& file);
 VisionConfig read_vision_config(const GgufFile& file);
 
+// Empty when the vision file's rows fit the LLM, else the error naming both files and fields.
+std::string backbone_pair_mismatch(const std::string& llm_path, uint32_t n_embd,
+                                   const std::string& vision_path, uint32_t projection_dim);
+
 // The metadata keys read_*_config reads, for every writer of a backbone (convert, synth). The
 // LLM's n_vocab is the tokenizer's length (copy_qwen2_tokenizer), not a key. The vision file
 // also gets the mtmd keys that make llama.cpp run the same tower: clip.use_gelu (tanh GELU)

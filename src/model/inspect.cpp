@@ -154,11 +154,10 @@ InspectReport inspect_files(const std::vector<std::string>& paths) {
     }
   }
   if (llm && vision) {
-    if (vision->projection_dim != llm->n_embd)
-      report.errors.push_back(
-          vision_path + ": clip.vision.projection_dim: " + std::to_string(vision->projection_dim) +
-          " does not match the LLM's qwen2.embedding_length " + std::to_string(llm->n_embd) + " (" +
-          llm_path + ")");
+    const std::string mismatch =
+        backbone_pair_mismatch(llm_path, llm->n_embd, vision_path, vision->projection_dim);
+    if (!mismatch.empty())
+      report.errors.push_back(mismatch);
     else
       out << "pair: " << llm_path << " + " << vision_path << " fit (" << vision->tokens_per_frame()
           << " tokens of " << llm->n_embd << " per frame)\n";

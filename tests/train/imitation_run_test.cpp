@@ -227,6 +227,12 @@ TEST(ImitationRun, BadInputNamesTheProblem) {
   o = small_run(f, test::scratch_dir("imitation-bad"));
   o.rounds = 0;
   expect_refused(o, "--rounds");
+  // A tower projecting to other widths than the LLM's: the file and both fields.
+  o = small_run(f, test::scratch_dir("imitation-bad-pair"));
+  o.vision = test::tiny_backbone().vision_path;
+  expect_refused(o, o.vision +
+                        ": clip.vision.projection_dim: 256 does not match the LLM's "
+                        "qwen2.embedding_length 64");
   o = small_run(f, test::scratch_dir("imitation-bad"));
   o.expert_takeover = {0.5, 1.5};
   expect_refused(o, "--expert-takeover value 2 (round 2)");
