@@ -124,7 +124,7 @@ std::vector<float> cut_patches(const std::vector<float>& planes, const VisionCon
   return out;
 }
 
-VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads* heads, int frames,
+VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& heads, int frames,
                                bool backward, const std::vector<ggml_tensor*>& trainable) {
   const VisionConfig& c = weights.config();
   const GraphContext fresh = new_graph_context(kGraphNodes, backward);
@@ -181,33 +181,28 @@ VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads* h
   ggml_set_name(g.pooled, "pooled");
   ggml_set_output(g.pooled);
 
-  std::vector<ggml_tensor*> with_grads = backward ? trainable : std::vector<ggml_tensor*>{};
-  if (heads) {
-    ggml_tensor* rows = ggml_reshape_2d(ctx, g.pooled, dim, tokens * f);
-    // A frame's row: the mean of its tokens (sum_rows, whose backward is general).
-    ggml_tensor* frame_rows = ggml_reshape_2d(
-        ctx, ggml_scale(ctx, ggml_sum_rows(ctx, pooled_t), 1.0f / static_cast<float>(tokens)), dim,
-        f);
-    const auto& groups = heads->groups();
-    for (size_t i = 0; i < groups.size(); ++i) {
-      const int64_t classes = static_cast<int64_t>(groups[i].classes.size());
-      const int64_t n = groups[i].per_frame ? f : tokens * f;
-      ggml_tensor* in = groups[i].per_frame ? frame_rows : rows;
-      ggml_tensor* logits = ggml_add(ctx, ggml_mul_mat(ctx, heads->tensors()[2 * i], in),
-                                     heads->tensors()[2 * i + 1]);
-      ggml_set_output(logits);
-      ggml_tensor* target = ggml_new_tensor_2d(ctx, GGML_TYPE_F32, classes, n);
-      ggml_set_name(target, ("target." + groups[i].name).c_str());
-      ggml_set_input(target);
-      ggml_tensor* ce = ggml_cross_entropy_loss(ctx, logits, target);
-      g.loss = g.loss ? ggml_add(ctx, g.loss, ce) : ce;
-      g.targets.push_back(target);
-      g.logits.push_back(logits);
-    }
-    expand_loss(ctx, g.graph, g.loss, backward, with_grads);
-  } else {
-    ggml_build_forward_expand(g.graph, g.pooled);
+  ggml_tensor* rows = ggml_reshape_2d(ctx, g.pooled, dim, tokens * f);
+  // A frame's row: the mean of its tokens (sum_rows, whose backward is general).
+  ggml_tensor* frame_rows = ggml_reshape_2d(
+      ctx, ggml_scale(ctx, ggml_sum_rows(ctx, pooled_t), 1.0f / static_cast<float>(tokens)), dim,
+      f);
+  const auto& groups = heads.groups();
+  for (size_t i = 0; i < groups.size(); ++i) {
+    const int64_t classes = static_cast<int64_t>(groups[i].classes.size());
+    const int64_t n = groups[i].per_frame ? f : tokens * f;
+    ggml_tensor* in = groups[i].per_frame ? frame_rows : rows;
+    ggml_tensor* logits =
+        ggml_add(ctx, ggml_mul_mat(ctx, heads.tensors()[2 * i], in), heads.tensors()[2 * i + 1]);
+    ggml_set_output(logits);
+    ggml_tensor* target = ggml_new_tensor_2d(ctx, GGML_TYPE_F32, classes, n);
+    ggml_set_name(target, ("target." + groups[i].name).c_str());
+    ggml_set_input(target);
+    ggml_tensor* ce = ggml_cross_entropy_loss(ctx, logits, target);
+    g.loss = g.loss ? ggml_add(ctx, g.loss, ce) : ce;
+    g.targets.push_back(target);
+    g.logits.push_back(logits);
   }
+  expand_loss(ctx, g.graph, g.loss, backward, trainable);
   return g;
 }
 

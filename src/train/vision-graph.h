@@ -69,9 +69,8 @@ struct VisionGraph {
   ggml_tensor* loss = nullptr;        // sum over groups of the mean cross-entropy
 };
 
-// `trainable`: the tensors whose gradients the graph computes (with `backward`); the heads
-// are always read, the loss built only when `heads` is given.
-VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads* heads, int frames,
+// `trainable`: the tensors whose gradients the graph computes (with `backward`).
+VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& heads, int frames,
                                bool backward, const std::vector<ggml_tensor*>& trainable);
 void free_vision_graph(VisionGraph& graph);
 

@@ -13,7 +13,9 @@ const std::vector<float>& depth_bin_edges() {
   return edges;
 }
 
-std::vector<LabelGroup> label_groups() {
+namespace {
+
+std::vector<LabelGroup> make_label_groups() {
   std::vector<std::string> surfaces, rooms, colours, depths;
   for (int s = 0; s < sim::surface_class_count(); ++s)
     surfaces.push_back(sim::surface_class_name(s));
@@ -36,6 +38,13 @@ std::vector<LabelGroup> label_groups() {
           {"place", places, true}};
 }
 
+}  // namespace
+
+const std::vector<LabelGroup>& label_groups() {
+  static const std::vector<LabelGroup> groups = make_label_groups();
+  return groups;
+}
+
 std::vector<std::vector<float>> frame_targets(const sim::SurfaceLabels& labels,
                                               const DepthImage& depth, int standing_room_type,
                                               const VisionConfig& config) {
@@ -43,7 +52,7 @@ std::vector<std::vector<float>> frame_targets(const sim::SurfaceLabels& labels,
     throw Error("vision labels: a " + std::to_string(depth.width) + "x" +
                 std::to_string(depth.height) + " depth image for " + std::to_string(labels.width) +
                 "x" + std::to_string(labels.height) + " labels");
-  const std::vector<LabelGroup> groups = label_groups();
+  const std::vector<LabelGroup>& groups = label_groups();
   const int grid = static_cast<int>(config.patch_grid()), patches = grid * grid;
   const int pooled = static_cast<int>(config.pooled_grid), tokens = pooled * pooled;
   const double scale_x = static_cast<double>(config.image_size) / labels.width;

@@ -20,7 +20,7 @@ struct LabelGroup {
   bool per_frame = false;  // one row per frame (the mean of its tokens), else one per token
 };
 
-std::vector<LabelGroup> label_groups();
+const std::vector<LabelGroup>& label_groups();
 // Depth bin k holds depths in [edge k-1, edge k) (metres); the last bin everything beyond.
 const std::vector<float>& depth_bin_edges();
 

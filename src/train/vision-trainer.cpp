@@ -52,9 +52,9 @@ VisionComputer::VisionComputer(const std::string& vision_path, const std::string
                                       static_cast<int>(weights_->config().pooled_grid));
   try {
     const std::string what = "the graphs of " + std::to_string(frames) + " frames";
-    forward_ = build_vision_graph(*weights_, heads_.get(), frames, false, trainable_);
+    forward_ = build_vision_graph(*weights_, *heads_, frames, false, trainable_);
     cpu_.allocate(0, forward_.graph, what);
-    backward_ = build_vision_graph(*weights_, heads_.get(), frames, true, trainable_);
+    backward_ = build_vision_graph(*weights_, *heads_, frames, true, trainable_);
     cpu_.allocate(1, backward_.graph, what);
   } catch (...) {
     release();  // a throwing constructor runs no destructor

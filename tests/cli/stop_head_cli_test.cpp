@@ -14,6 +14,7 @@
 
 using edgevln::test::CliRun;
 using edgevln::test::expect_clean_failure;
+using edgevln::test::lines_of;
 using edgevln::test::run;
 namespace fs = std::filesystem;
 
@@ -39,13 +40,6 @@ const Fixture& fixture() {
     return x;
   }();
   return f;
-}
-
-std::vector<std::string> lines_of(const std::string& path) {
-  std::vector<std::string> lines;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
-  return lines;
 }
 
 }  // namespace

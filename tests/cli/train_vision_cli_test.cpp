@@ -3,7 +3,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
 
 #include "cli/cli-support.h"
 #include "common/atomic-file.h"
@@ -11,6 +10,7 @@
 
 using edgevln::test::CliRun;
 using edgevln::test::expect_clean_failure;
+using edgevln::test::lines_of;
 using edgevln::test::run;
 namespace fs = std::filesystem;
 
@@ -41,13 +41,6 @@ const Fixture& fixture() {
     return x;
   }();
   return f;
-}
-
-size_t line_count(const std::string& path) {
-  std::ifstream in(path);
-  size_t n = 0;
-  for (std::string line; std::getline(in, line);) n += !line.empty();
-  return n;
 }
 
 std::vector<std::string> arguments(const Fixture& f, const std::string& out) {
@@ -89,7 +82,7 @@ TEST(TrainVisionCli, TrainsAFileInspectReadsAndProbesIt) {
   CliRun r = run(command_line(arguments(f, out)));
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("surface"), std::string::npos) << r.output;
-  EXPECT_EQ(line_count(out + "/curve.jsonl"), 4u);
+  EXPECT_EQ(lines_of(out + "/curve.jsonl").size(), 4u);
   r = run("inspect " + out + "/vision.gguf " + f.llm);
   EXPECT_EQ(r.status, 0) << r.output;
   // A probe fits heads only and leaves no vision file.
@@ -112,7 +105,7 @@ TEST(TrainVisionCli, KilledTrainingResumesToTheUninterruptedFiles) {
     const std::string out = f.dir + "/killed-" + std::to_string(trial);
     fs::remove_all(out);
     edgevln::test::kill_when(arguments(f, out),
-                             [&] { return line_count(out + "/curve.jsonl") >= 1 + trial; });
+                             [&] { return lines_of(out + "/curve.jsonl").size() >= 1 + trial; });
     r = run(command_line(arguments(f, out)));
     ASSERT_EQ(r.status, 0) << r.output;
     EXPECT_EQ(edgevln::read_file(out + "/vision.gguf"),
@@ -120,7 +113,7 @@ TEST(TrainVisionCli, KilledTrainingResumesToTheUninterruptedFiles) {
         << "killed after " << 1 + trial << " evaluations";
     EXPECT_EQ(edgevln::read_file(out + "/checkpoint.gguf"),
               edgevln::read_file(straight + "/checkpoint.gguf"));
-    EXPECT_EQ(line_count(out + "/curve.jsonl"), line_count(straight + "/curve.jsonl"));
+    EXPECT_EQ(lines_of(out + "/curve.jsonl").size(), lines_of(straight + "/curve.jsonl").size());
   }
 }
 

@@ -270,12 +270,11 @@ TEST(Renderer, SurfaceLabelsNameWhatEachPixelShows) {
 }
 
 TEST(Renderer, GeneratedHousesLabelEveryFurnitureKindTheyPlace) {
-  EXPECT_EQ(surface_class_count(),
-            kFirstFurnitureClass + static_cast<int>(furniture_names().size()));
   EXPECT_EQ(furniture_class("no such thing"), kNoLabel);
   const House h = generate_house(3);
   for (const Furniture& f : h.furniture) {
     EXPECT_NE(furniture_class(f.name), kNoLabel) << f.name;
+    EXPECT_EQ(surface_class_name(furniture_class(f.name)), f.name);
     EXPECT_NE(colour_class(f.colour_name), kNoLabel) << f.colour_name;
   }
   for (const Room& room : h.rooms) EXPECT_NE(colour_class(room.wall_colour_name), kNoLabel);
