@@ -7,7 +7,7 @@ LAUNCHER := $(if $(shell command -v ccache),-DCMAKE_C_COMPILER_LAUNCHER=ccache -
 CMAKE_ARGS ?=
 PREFIX ?= /usr/local
 
-.PHONY: deps build demo test asan bench install format clean
+.PHONY: deps build demo test asan microbench install format clean
 
 deps:
 	scripts/install-deps.sh
@@ -34,8 +34,8 @@ asan: deps
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -LE heavy \
 	  && rm -rf test-tmp
 
-bench: build
-	bench/foundation.sh $(BUILD)
+microbench: build
+	bench/microbenchmarks.sh $(BUILD)
 
 # bin/edgevln, the library and its CMake/pkg-config package, the shipped data (docs/building.md).
 install: build

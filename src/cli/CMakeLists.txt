@@ -1,5 +1,5 @@
 find_package(CLI11 REQUIRED)
-add_executable(edgevln-cli main.cpp cmd-bench.cpp cmd-benchmark.cpp cmd-convert.cpp cmd-demo.cpp data-dir.cpp cmd-encode.cpp cmd-inspect.cpp cmd-quantize.cpp cmd-synth.cpp cmd-train-backbone.cpp cmd-train-vision.cpp cmd-whiten-vision.cpp
+add_executable(edgevln-cli main.cpp cmd-bench.cpp cmd-eval.cpp cmd-convert.cpp cmd-demo.cpp data-dir.cpp cmd-encode.cpp cmd-inspect.cpp cmd-quantize.cpp cmd-synth.cpp cmd-train-backbone.cpp cmd-train-vision.cpp cmd-whiten-vision.cpp
                            cmd-run.cpp cmd-serve.cpp cmd-stop-head.cpp cmd-turn.cpp model-options.cpp
                            turn-runner.cpp)
 set_target_properties(edgevln-cli PROPERTIES OUTPUT_NAME edgevln RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -7,10 +7,10 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "bench-run/child-process.h"
-#include "bench-run/replay.h"
-#include "bench-run/report.h"
-#include "bench-run/sweep.h"
+#include "bench/child-process.h"
+#include "bench/replay.h"
+#include "bench/report.h"
+#include "bench/sweep.h"
 #include "cli/commands.h"
 #include "cli/data-dir.h"
 #include "cli/model-options.h"

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "bench-run/replay.h"
+#include "bench/replay.h"
 #include "cli/commands.h"
 #include "cli/data-dir.h"
 #include "cli/model-options.h"

@@ -10,7 +10,7 @@ void add_inspect_command(CLI::App& app);
 void add_encode_command(CLI::App& app);
 void add_turn_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
-void add_benchmark_commands(CLI::App& app);  // episodes, eval, merge, compare, record
+void add_eval_commands(CLI::App& app);  // episodes, eval, merge, compare, record
 void add_run_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
 void add_quantize_command(CLI::App& app);

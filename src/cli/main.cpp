@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   edgevln::cli::add_encode_command(app);
   edgevln::cli::add_turn_command(app);
   edgevln::cli::add_demo_command(app);
-  edgevln::cli::add_benchmark_commands(app);
+  edgevln::cli::add_eval_commands(app);
   edgevln::cli::add_run_command(app);
   edgevln::cli::add_convert_command(app);
   edgevln::cli::add_quantize_command(app);

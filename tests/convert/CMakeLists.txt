@@ -1,1 +1,1 @@
-edgevln_add_test(convert_tests convert_test.cpp)
+edgevln_add_test(convert_tests convert-test.cpp)

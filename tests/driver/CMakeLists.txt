@@ -1,1 +1,1 @@
-edgevln_add_test(driver_tests protocol_test.cpp driver_test.cpp)
+edgevln_add_test(driver_tests protocol-test.cpp driver-test.cpp)

@@ -1,7 +1,7 @@
 edgevln_add_test(eval_tests
-  test-metrics.cpp
-  test-episode-io.cpp
-  test-episodes-and-eval.cpp)
+  metrics-test.cpp
+  episode-io-test.cpp
+  episodes-and-eval-test.cpp)
 
 # The Habitat bridge's client against the real server, with a frame directory standing in for
 # Habitat (which does not run here).

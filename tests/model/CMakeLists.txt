@@ -1,1 +1,1 @@
-edgevln_add_test(model_tests gguf_test.cpp)
+edgevln_add_test(model_tests gguf-test.cpp)

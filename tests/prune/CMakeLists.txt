@@ -1,4 +1,4 @@
 edgevln_add_test(prune_tests
-  test-cell-geometry.cpp
-  test-voxel-pruner.cpp
-  test-sim-pruning.cpp)
+  cell-geometry-test.cpp
+  voxel-pruner-test.cpp
+  sim-pruning-test.cpp)

@@ -1,1 +1,1 @@
-edgevln_add_test(quant_tests quant_test.cpp)
+edgevln_add_test(quant_tests quant-test.cpp)

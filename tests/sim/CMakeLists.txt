@@ -1,6 +1,6 @@
 edgevln_add_test(sim_tests
-  test-geodesic.cpp
-  test-agent-motion.cpp
-  test-renderer.cpp
-  test-house-generator.cpp
-  test-shortest-path-follower.cpp)
+  geodesic-test.cpp
+  agent-motion-test.cpp
+  renderer-test.cpp
+  house-generator-test.cpp
+  shortest-path-follower-test.cpp)

@@ -1,1 +1,1 @@
-edgevln_add_test(stop_tests head_test.cpp closed_loop_test.cpp)
+edgevln_add_test(stop_tests head-test.cpp closed-loop-test.cpp)

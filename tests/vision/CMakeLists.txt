@@ -1,2 +1,2 @@
-edgevln_add_test(vision_tests pooling_test.cpp image_test.cpp encoder_test.cpp whitening_test.cpp)
+edgevln_add_test(vision_tests pooling-test.cpp image-test.cpp encoder-test.cpp whitening-test.cpp)
 set_tests_properties(vision_tests PROPERTIES FIXTURES_REQUIRED resize_fixtures)

@@ -1,4 +1,4 @@
-#include "bench-run/measurement.h"
+#include "bench/measurement.h"
 
 #include <edgevln/edgevln.h>
 

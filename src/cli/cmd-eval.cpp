@@ -1,4 +1,4 @@
-// The closed-loop benchmark commands: episodes, eval, merge, compare, record.
+// The closed-loop evaluation commands: episodes, eval, merge, compare, record.
 #include <edgevln/edgevln.h>
 
 #include <cstdio>
@@ -14,7 +14,7 @@
 
 namespace edgevln::cli {
 
-void add_benchmark_commands(CLI::App& app) {
+void add_eval_commands(CLI::App& app) {
   auto episodes = std::make_shared<eval::EpisodesOptions>();
   auto* e =
       app.add_subcommand("episodes", "Generate procedural VLN-CE episodes (+ _gt ground truth)");

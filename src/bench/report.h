@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "bench-run/summary.h"
+#include "bench/summary.h"
 
 namespace edgevln::bench {
 

@@ -1,4 +1,4 @@
-#include "bench-run/sweep.h"
+#include "bench/sweep.h"
 
 #include <edgevln/edgevln.h>
 

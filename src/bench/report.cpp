@@ -1,4 +1,4 @@
-#include "bench-run/report.h"
+#include "bench/report.h"
 
 #include <cstdio>
 #include <sstream>

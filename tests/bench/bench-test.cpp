@@ -5,11 +5,11 @@
 #include <filesystem>
 #include <sstream>
 
-#include "bench-run/measurement.h"
-#include "bench-run/replay.h"
-#include "bench-run/report.h"
-#include "bench-run/summary.h"
-#include "bench-run/sweep.h"
+#include "bench/measurement.h"
+#include "bench/replay.h"
+#include "bench/report.h"
+#include "bench/summary.h"
+#include "bench/sweep.h"
 #include "common/atomic-file.h"
 #include "telemetry/gpu-memory.h"
 #include "test-support.h"
@@ -21,7 +21,7 @@ using test::error_of;
 
 // Two real (empty) weight files per backbone folder.
 Backbone make_backbone(const std::string& folder) {
-  const std::string dir = test::scratch_dir("bench-run/" + folder);
+  const std::string dir = test::scratch_dir("bench/" + folder);
   write_file_atomic(dir + "/llm.gguf", "llm");
   write_file_atomic(dir + "/vision.gguf", "vision");
   return {"", dir + "/llm.gguf", dir + "/vision.gguf"};
@@ -88,7 +88,7 @@ TEST(Sweep, PairsModelsWithVisionFilesAndReadsListFiles) {
             }).find("expected one file for all 3 --model files or one per --model, got 2"),
             std::string::npos);
 
-  const std::string dir = test::scratch_dir("bench-run/list");
+  const std::string dir = test::scratch_dir("bench/list");
   write_file_atomic(dir + "/list.txt",
                     "# precisions\n\nf16/llm.gguf f16/vision.gguf\n/abs/llm.gguf v.gguf Q8\n");
   const auto listed = read_backbone_list(dir + "/list.txt");
@@ -287,7 +287,7 @@ TEST(Report, PowerAbsentNotZeroAndEveryRowHasEveryColumn) {
 // sensor read from a constructed INA3221 hwmon tree (VDD_IN at 5 V x 1 A = 5 W).
 TEST(Replay, MeasuresTheDriverWithTelemetry) {
   const auto files = test::tiny_backbone();
-  const std::string root = test::scratch_dir("bench-run/sysfs");
+  const std::string root = test::scratch_dir("bench/sysfs");
   const std::string hwmon = root + "/sys/bus/i2c/drivers/ina3221/1-0040/hwmon/hwmon2";
   std::filesystem::create_directories(hwmon);
   write_file_atomic(hwmon + "/in1_label", "VDD_IN\n");

@@ -1,4 +1,4 @@
-#include "bench-run/summary.h"
+#include "bench/summary.h"
 
 #include <edgevln/edgevln.h>
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "bench-run/measurement.h"
-#include "bench-run/sweep.h"
+#include "bench/measurement.h"
+#include "bench/sweep.h"
 
 namespace edgevln::bench {
 

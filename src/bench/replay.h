@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "bench-run/measurement.h"
+#include "bench/measurement.h"
 #include "eval/frame-directory.h"
 #include "telemetry/phase-timer.h"
 #include "telemetry/sensor-detect.h"

@@ -1,4 +1,4 @@
-#include "bench-run/child-process.h"
+#include "bench/child-process.h"
 
 #include <edgevln/edgevln.h>
 #include <spawn.h>

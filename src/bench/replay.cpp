@@ -1,4 +1,4 @@
-#include "bench-run/replay.h"
+#include "bench/replay.h"
 
 #include <unistd.h>
 

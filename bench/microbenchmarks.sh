@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Foundation benchmarks: vision frames/s on the tiny and the StreamVLN-8B vision shape, and the
-# cost of the hidden-state tap. Usage: bench/foundation.sh [BUILD_DIR] [FRAMES]
+# Micro-benchmarks: vision frames/s on the tiny and the StreamVLN-8B vision shape, and the
+# cost of the hidden-state tap. Usage: bench/microbenchmarks.sh [BUILD_DIR] [FRAMES]
 set -euo pipefail
 build="${1:-build}"
 frames="${2:-5}"
