@@ -89,6 +89,7 @@ void to_json(nlohmann::json& j, const RepeatMeasurement& m) {
                      {"gpu_used_peak_bytes", optional_json(m.gpu_used_peak_bytes)},
                      {"observation_bytes", m.observation_bytes},
                      {"power", power},
+                     {"power_mode", m.power_mode},
                      {"detail", m.detail}};
 }
 
@@ -120,6 +121,7 @@ RepeatMeasurement repeat_from_json(const nlohmann::json& j, const std::string& w
       if (!p.at("idle_watts").is_null()) power.idle_watts = p["idle_watts"].get<double>();
       m.power = power;
     }
+    m.power_mode = j.at("power_mode").get<telemetry::PowerMode>();
     m.detail = j.at("detail");
     if (m.actions.size() != m.steps)
       throw Error("expected one action per step (" + std::to_string(m.steps) + "), found " +

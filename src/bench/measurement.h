@@ -13,6 +13,7 @@
 
 #include "telemetry/memory-usage.h"
 #include "telemetry/phase-stats.h"
+#include "telemetry/power-mode.h"
 
 namespace edgevln::bench {
 
@@ -52,6 +53,8 @@ struct RepeatMeasurement {
   std::optional<std::uint64_t> gpu_used_peak_bytes;  // absent without a GPU backend
   std::uint64_t observation_bytes = 0;    // decoded frames held for the replay (part of the RSS)
   std::optional<PowerMeasurement> power;  // absent without a sensor
+  telemetry::PowerMode power_mode;        // read before the replay
+
   // Sensor statuses, devices, full latency statistics, power reports, per-step records.
   nlohmann::json detail = nlohmann::json::object();
 };

@@ -10,6 +10,7 @@
 #include "common/elapsed.h"
 #include "telemetry/gpu-memory.h"
 #include "telemetry/phase-stats.h"
+#include "telemetry/power-mode.h"
 #include "telemetry/power-sampler.h"
 
 namespace edgevln::bench {
@@ -81,6 +82,10 @@ RepeatMeasurement measure_replay(Driver& driver, const eval::FrameDirectory& fra
   m.detail["sensors"] = statuses;
   m.detail["backend_devices"] = devices;
   telemetry::PowerSensor* sensor = detected.preferred();
+
+  telemetry::PowerModeOptions mode_options;
+  mode_options.root = options.sensors.root;
+  m.power_mode = telemetry::read_power_mode(mode_options);
 
   m.system_used_before_bytes = telemetry::read_system_memory().used_bytes;
   m.system_used_peak_bytes = m.system_used_before_bytes;

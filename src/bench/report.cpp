@@ -8,6 +8,7 @@ namespace edgevln::bench {
 namespace {
 
 constexpr const char* kAbsent = "absent";
+constexpr const char* kUnknown = "unknown";  // a power mode or clock that could not be read
 
 std::string fixed(double value, int decimals) {
   char text[64];
@@ -65,21 +66,37 @@ std::string actions_text(const ConfigSummary& s) {
   return s.actions_consistent ? "same" : "MISMATCH (" + s.action_mismatch + ")";
 }
 
+// The mode's name, or "unknown"; the clocks are in the CSV, the JSON and the line below.
+std::string power_mode_cell(const telemetry::PowerMode& mode) {
+  if (!mode.mode_id) return "unknown";
+  return mode.mode_name.empty() ? "mode " + std::to_string(*mode.mode_id) : mode.mode_name;
+}
+
+std::string power_mode_csv(const telemetry::PowerMode& mode) {
+  const auto mhz = [](const std::optional<std::uint64_t>& hz) {
+    return hz ? fixed(static_cast<double>(*hz) / 1e6, 1) : std::string(kUnknown);
+  };
+  return csv_field(power_mode_cell(mode)) + ',' +
+         (mode.mode_id ? std::to_string(*mode.mode_id) : std::string(kUnknown)) + ',' +
+         mhz(mode.cpu_max_hz) + ',' + mhz(mode.gpu_hz) + ',' + mhz(mode.emc_hz);
+}
+
 }  // namespace
 
 std::string format_table(const std::vector<ConfigSummary>& rows) {
   std::vector<std::vector<std::string>> cells = {
       {"configuration", "size MB", "peak RSS MB", "sys used MB", "power W", "idle W",
-       "energy/step J", "step ms", "gen ms", "window ms", "buffered ms", "spread ms", "actions"}};
+       "energy/step J", "step ms", "gen ms", "window ms", "buffered ms", "spread ms", "actions",
+       "power mode"}};
   for (const auto& s : rows) {
-    cells.push_back({configuration_label(s.config), megabytes(s.size_bytes),
-                     megabytes(s.peak_rss_bytes) + (s.selected.matched_idle ? "" : "*"),
-                     megabytes(s.system_used_peak_bytes), or_absent(s.mean_watts, 2),
-                     or_absent(s.idle_watts, 2), or_absent(s.energy_per_step_joules, 3),
-                     category_ms(s, Category::kAll, 1), category_ms(s, Category::kGeneration, 1),
-                     category_ms(s, Category::kWindowBoundary, 1),
-                     category_ms(s, Category::kBuffered, 2),
-                     fixed(s.step_ms_max - s.step_ms_min, 1), actions_text(s)});
+    cells.push_back(
+        {configuration_label(s.config), megabytes(s.size_bytes),
+         megabytes(s.peak_rss_bytes) + (s.selected.matched_idle ? "" : "*"),
+         megabytes(s.system_used_peak_bytes), or_absent(s.mean_watts, 2),
+         or_absent(s.idle_watts, 2), or_absent(s.energy_per_step_joules, 3),
+         category_ms(s, Category::kAll, 1), category_ms(s, Category::kGeneration, 1),
+         category_ms(s, Category::kWindowBoundary, 1), category_ms(s, Category::kBuffered, 2),
+         fixed(s.step_ms_max - s.step_ms_min, 1), actions_text(s), power_mode_cell(s.power_mode)});
   }
   return render(cells, true);
 }
@@ -106,7 +123,8 @@ std::string summary_csv(const std::vector<ConfigSummary>& rows) {
          "window_boundaries,buffered_steps,size_bytes,peak_rss_bytes,peak_rss_repeat,"
          "start_matched_idle,idle_resident_fraction,system_used_peak_bytes,gpu_used_peak_bytes,"
          "power_sensor,mean_power_w,idle_power_w,energy_per_step_j,step_ms,generation_ms,"
-         "window_boundary_ms,buffered_ms,step_ms_min,step_ms_max,actions_consistent\n";
+         "window_boundary_ms,buffered_ms,step_ms_min,step_ms_max,actions_consistent,power_mode,"
+         "power_mode_id,cpu_max_mhz,gpu_mhz,emc_mhz\n";
   for (const auto& s : rows) {
     const auto steps = [&s](Category c) { return s.latency[static_cast<size_t>(c)].steps; };
     const auto ms = [&s](Category c) {
@@ -127,7 +145,8 @@ std::string summary_csv(const std::vector<ConfigSummary>& rows) {
         << or_absent(s.energy_per_step_joules, 6) << ',' << ms(Category::kAll) << ','
         << ms(Category::kGeneration) << ',' << ms(Category::kWindowBoundary) << ','
         << ms(Category::kBuffered) << ',' << fixed(s.step_ms_min, 4) << ','
-        << fixed(s.step_ms_max, 4) << ',' << (s.actions_consistent ? "true" : "false") << '\n';
+        << fixed(s.step_ms_max, 4) << ',' << (s.actions_consistent ? "true" : "false") << ','
+        << power_mode_csv(s.power_mode) << '\n';
   }
   return out.str();
 }
@@ -187,6 +206,7 @@ nlohmann::json bench_json(const BenchInfo& info, const std::vector<ConfigSummary
          {"actions_consistent", s.actions_consistent},
          {"action_mismatch",
           s.actions_consistent ? nlohmann::json(nullptr) : nlohmann::json(s.action_mismatch)},
+         {"power_mode", s.power_mode},
          {"repeats", s.repeats}});
   }
   return {{"format", "edgevln-bench-v1"},

@@ -69,6 +69,7 @@ ConfigSummary summarize(const Configuration& config, double idle_fraction,
   s.peak_rss_bytes = chosen.vm_hwm_bytes;
   s.system_used_peak_bytes = chosen.system_used_peak_bytes;
   s.gpu_used_peak_bytes = chosen.gpu_used_peak_bytes;
+  s.power_mode = chosen.power_mode;
 
   const double n = static_cast<double>(repeats.size());
   for (size_t c = 0; c < kCategoryCount; ++c) {

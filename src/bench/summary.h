@@ -34,6 +34,7 @@ struct ConfigSummary {
   // From the selected repeat.
   std::uint64_t peak_rss_bytes = 0, system_used_peak_bytes = 0;
   std::optional<std::uint64_t> gpu_used_peak_bytes;
+  telemetry::PowerMode power_mode;
   // Means over the repeats.
   std::size_t steps = 0;
   std::array<CategoryMeans, kCategoryCount> latency{};

@@ -259,6 +259,8 @@ void add_bench_command(CLI::App& app) {
         steps, replay->frames.c_str(), *repeats);
     if (!rows.front().mean_watts)
       std::printf("power: absent (%s)\n", sensor_note(rows.front()).c_str());
+    std::printf("power mode and clocks: %s\n",
+                telemetry::power_mode_summary(rows.front().power_mode).c_str());
     if (!out->empty()) {
       bench::BenchInfo info{replay->frames,       steps,
                             frames.instruction(), *repeats,

@@ -294,6 +294,7 @@ void Server::Impl::routes() {
       gauges.parked_context_bytes = sessions.parked_context_bytes();
       gauges.context_switches = backbone.context_switches();
       gauges.resident_bytes = telemetry::read_process_memory().rss_bytes;
+      gauges.power_mode = telemetry::read_power_mode();
       res.set_content(metrics.render(gauges), "text/plain; version=0.0.4");
       res.status = 200;
     });

@@ -1,12 +1,15 @@
 #include "serve/metrics.h"
 
+#include <cmath>
 #include <cstdio>
+#include <utility>
 
 namespace edgevln::serve {
 
 namespace {
 
 std::string number(double value) {
+  if (std::isnan(value)) return "NaN";
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), "%.9g", value);
   return buffer;
@@ -132,6 +135,25 @@ std::string Metrics::render(const Gauges& gauges) const {
   sample(out, "edgevln_context_switches_total", "", static_cast<double>(gauges.context_switches));
   header(out, "edgevln_resident_bytes", "gauge", "Process resident memory (VmRSS).");
   sample(out, "edgevln_resident_bytes", "", static_cast<double>(gauges.resident_bytes));
+  const telemetry::PowerMode& mode = gauges.power_mode;
+  header(out, "edgevln_power_mode_info", "gauge",
+         "The board's nvpmodel power mode; \"unknown\" where it cannot be read.");
+  sample(out, "edgevln_power_mode_info",
+         "id=\"" + (mode.mode_id ? std::to_string(*mode.mode_id) : "unknown") + "\",name=\"" +
+             (mode.mode_name.empty() ? "unknown" : mode.mode_name) + "\",cpu_governor=\"" +
+             (mode.cpu_governor.empty() ? "unknown" : mode.cpu_governor) + "\"",
+         1);
+  header(out, "edgevln_clock_hertz", "gauge",
+         "Current clock by domain (cpu_min/cpu_max over online cores, gpu, emc); NaN where it "
+         "cannot be read.");
+  const std::pair<const char*, const std::optional<uint64_t>*> clocks[] = {
+      {"cpu_min", &mode.cpu_min_hz},
+      {"cpu_max", &mode.cpu_max_hz},
+      {"gpu", &mode.gpu_hz},
+      {"emc", &mode.emc_hz}};
+  for (const auto& [domain, hz] : clocks)
+    sample(out, "edgevln_clock_hertz", std::string("domain=\"") + domain + "\"",
+           *hz ? static_cast<double>(**hz) : std::nan(""));
   return out;
 }
 

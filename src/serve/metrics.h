@@ -4,6 +4,8 @@
 
 #include <edgevln/edgevln.h>
 
+#include "telemetry/power-mode.h"
+
 #include <cstdint>
 #include <map>
 #include <mutex>
@@ -33,6 +35,7 @@ struct Gauges {
   size_t parked_context_bytes = 0;
   uint64_t context_switches = 0;
   uint64_t resident_bytes = 0;
+  telemetry::PowerMode power_mode;  // read per scrape: modes and clocks change under load
 };
 
 class Metrics {

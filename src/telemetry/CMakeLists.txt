@@ -5,6 +5,7 @@ target_sources(edgevln PRIVATE
   nvml-sensor.cpp
   phase-stats.cpp
   phase-timer.cpp
+  power-mode.cpp
   power-sampler.cpp
   rapl-sensor.cpp
   sensor-detect.cpp

@@ -210,6 +210,8 @@ TEST(Measurement, JsonRoundTripAndFieldErrors) {
   m.power = PowerMeasurement{"rapl", "total", 30, 9, 0.3, 150, std::nullopt};
   m.gpu_used_peak_bytes = 77;
   m.detail["note"] = "kept";
+  m.power_mode.mode_id = 3;
+  m.power_mode.emc_hz = 2133000000;
   const nlohmann::json j = m;
   const auto back = repeat_from_json(j, "r.json");
   EXPECT_EQ(back.actions, m.actions);
@@ -218,6 +220,8 @@ TEST(Measurement, JsonRoundTripAndFieldErrors) {
   EXPECT_EQ(*back.gpu_used_peak_bytes, 77u);
   EXPECT_FALSE(back.power->idle_watts);
   EXPECT_EQ(back.detail["note"], "kept");
+  EXPECT_EQ(back.power_mode.mode_id, 3);
+  EXPECT_EQ(back.power_mode.emc_hz, 2133000000u);
   EXPECT_DOUBLE_EQ(resident_fraction(back.weights_before), 0.25);
   auto broken = j;
   broken.erase("vm_hwm_bytes");
@@ -273,7 +277,10 @@ TEST(Report, PowerAbsentNotZeroAndEveryRowHasEveryColumn) {
   EXPECT_EQ(value("size_bytes"), "1000");
   EXPECT_EQ(value("step_ms"), "10.0000");
   EXPECT_EQ(value("generation_ms"), "");  // no generation step in this record
+  EXPECT_EQ(value("power_mode"), "unknown");
+  EXPECT_EQ(value("emc_mhz"), "unknown");
   const std::string table = format_table({s});
+  EXPECT_NE(table.find("power mode"), std::string::npos) << table;
   EXPECT_NE(table.find("absent"), std::string::npos) << table;
   EXPECT_EQ(table.find(" 0.00 "), std::string::npos) << table;
   const std::string phases = phases_csv({s});
@@ -293,6 +300,10 @@ TEST(Replay, MeasuresTheDriverWithTelemetry) {
   write_file_atomic(hwmon + "/in1_label", "VDD_IN\n");
   write_file_atomic(hwmon + "/in1_input", "5000\n");
   write_file_atomic(hwmon + "/curr1_input", "1000\n");
+  std::filesystem::create_directories(root + "/var/lib/nvpmodel");
+  std::filesystem::create_directories(root + "/etc");
+  write_file_atomic(root + "/var/lib/nvpmodel/status", "pmode:0001 fmode:quiet\n");
+  write_file_atomic(root + "/etc/nvpmodel.conf", "< POWER_MODEL ID=1 NAME=15W >\n");
 
   auto llm = LanguageModel::load(files.llm_path, {});
   auto vision = VisionEncoder::load(files.vision_path);
@@ -324,6 +335,8 @@ TEST(Replay, MeasuresTheDriverWithTelemetry) {
   for (double ms : all.phase_ms) phases += ms;
   EXPECT_NEAR(phases, all.total_ms, 1e-6 * all.total_ms);
   EXPECT_EQ(m.detail["steps"].size(), 5u);
+  EXPECT_EQ(m.power_mode.mode_id, 1);
+  EXPECT_EQ(m.power_mode.mode_name, "15W");
 
   ASSERT_TRUE(m.power.has_value());
   EXPECT_EQ(m.power->sensor, "ina3221");

@@ -3,6 +3,7 @@
 #include <atomic>
 
 #include "serve-support.h"
+#include "serve/metrics.h"
 #include "sim/png-writer.h"
 
 using namespace edgevln;
@@ -232,8 +233,31 @@ TEST(NativeApi, MetricsArePrometheusText) {
         "edgevln_phase_seconds_total{phase=\"prefill\"}",
         "edgevln_request_seconds_bucket{route=\"/v1/sessions/{id}/step\",le=\"+Inf\"} 3",
         "edgevln_responses_total{route=\"/v1/sessions\",status=\"201\"} 1", "edgevln_sessions 1",
-        "edgevln_resident_bytes "})
+        "edgevln_resident_bytes ", "# TYPE edgevln_power_mode_info gauge",
+        "edgevln_power_mode_info{id=\"", "edgevln_clock_hertz{domain=\"cpu_max\"} ",
+        "edgevln_clock_hertz{domain=\"emc\"} "})
     EXPECT_NE(page->body.find(fragment), std::string::npos) << fragment << "\n" << page->body;
+}
+
+TEST(NativeApi, MetricsCarryThePowerModeAndClocksOrSayUnknown) {
+  serve::Gauges board;
+  board.power_mode.mode_id = 2;
+  board.power_mode.mode_name = "MAXN_SUPER";
+  board.power_mode.cpu_governor = "schedutil";
+  board.power_mode.cpu_min_hz = board.power_mode.cpu_max_hz = 1728000000;
+  board.power_mode.gpu_hz = 1173000000;
+  const std::string page = serve::Metrics().render(board);
+  for (const char* line :
+       {"edgevln_power_mode_info{id=\"2\",name=\"MAXN_SUPER\",cpu_governor=\"schedutil\"} 1\n",
+        "edgevln_clock_hertz{domain=\"cpu_max\"} 1.728e+09\n",
+        "edgevln_clock_hertz{domain=\"gpu\"} 1.173e+09\n",
+        "edgevln_clock_hertz{domain=\"emc\"} NaN\n"})
+    EXPECT_NE(page.find(line), std::string::npos) << line << page;
+  const std::string unknown = serve::Metrics().render(serve::Gauges{});
+  EXPECT_NE(unknown.find("edgevln_power_mode_info{id=\"unknown\",name=\"unknown\","
+                         "cpu_governor=\"unknown\"} 1\n"),
+            std::string::npos)
+      << unknown;
 }
 
 TEST(NativeApi, ConcurrentClientsAreServedInTurn) {

@@ -4,6 +4,7 @@ edgevln_add_test(telemetry_tests
   memory-usage-test.cpp
   nvml-sensor-test.cpp
   phase-timer-test.cpp
+  power-mode-test.cpp
   power-sampler-test.cpp
   rapl-sensor-test.cpp
   sensor-detect-test.cpp
