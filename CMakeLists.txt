@@ -15,6 +15,7 @@ set(EDGEVLN_CUDA_ARCHITECTURES "87;80;86;89;90" CACHE STRING
 set(EDGEVLN_LLAMA_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/third_party/llama.cpp" CACHE PATH
     "llama.cpp checkout to build against (default: the pinned bundle fetched by scripts/fetch-llama.sh)")
 option(EDGEVLN_SANITIZE "Build EdgeVLN's own code with ASan+UBSan" OFF)
+option(EDGEVLN_WARNINGS_AS_ERRORS "Fail the build on a warning in EdgeVLN's own code" OFF)
 option(EDGEVLN_BUILD_TESTS "Build the test suite" ON)
 option(EDGEVLN_BUILD_BENCH "Build the benchmarks" ON)
 option(EDGEVLN_GGML_ALL_NATIVE "Let a native x86 build give ggml AMX and AVX512-FP16 (cmake/llama.cmake: why not)" OFF)

@@ -1,13 +1,15 @@
 # EdgeVLN top-level commands. `make demo` and `make test` set up everything they need.
 BUILD ?= build
 ASAN_BUILD ?= build-asan
+ARM_BUILD ?= build-arm
+GCC11_BUILD ?= build-gcc11
 JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
 LAUNCHER := $(if $(shell command -v ccache),-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 CMAKE_ARGS ?=
 PREFIX ?= /usr/local
 
-.PHONY: deps build demo test asan microbench install format clean
+.PHONY: deps build demo test asan arm-check gcc11-check microbench install format clean
 
 deps:
 	scripts/install-deps.sh
@@ -34,6 +36,21 @@ asan: deps
 	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -LE heavy \
 	  && rm -rf test-tmp
 
+# The Jetson's CPU, emulated: an aarch64 cross build (armv8.2-a+dotprod+fp16), the numeric
+# suites under qemu-aarch64, and the shipped model's actions compared with this machine's
+# (docs/jetson.md, "Tested under emulation").
+arm-check: build
+	scripts/install-deps.sh --arm
+	scripts/arm-check.sh $(BUILD) $(ARM_BUILD)
+
+# JetPack 6's compiler: the whole project with g++-11 -std=c++17, warnings as errors in our code.
+gcc11-check: deps
+	scripts/install-deps.sh --gcc11
+	cmake -S . -B $(GCC11_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=gcc-11 \
+	  -DCMAKE_CXX_COMPILER=g++-11 -DEDGEVLN_WARNINGS_AS_ERRORS=ON $(LAUNCHER) $(CMAKE_ARGS)
+	cmake --build $(GCC11_BUILD) -j $(JOBS)
+	cd $(GCC11_BUILD) && ctest --output-on-failure -j $(JOBS) -R '^(model|vision|llm|driver)_tests$$'
+
 microbench: build
 	bench/microbenchmarks.sh $(BUILD)
 
@@ -45,4 +62,4 @@ format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(ARM_BUILD) $(GCC11_BUILD)

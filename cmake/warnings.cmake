@@ -2,6 +2,9 @@
 function(edgevln_target_flags target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                                            -Wno-sign-conversion -Werror=return-type)
+  if(EDGEVLN_WARNINGS_AS_ERRORS)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
   if(EDGEVLN_SANITIZE)
     target_compile_options(${target} PRIVATE -g -fsanitize=address,undefined -fno-omit-frame-pointer
                                              -fno-sanitize-recover=undefined)

@@ -1,17 +1,44 @@
 #!/usr/bin/env bash
 # Installs EdgeVLN's build and test dependencies on Debian 12 (apt packages only), then the
 # pinned llama.cpp source (scripts/fetch-llama.sh). Safe to run again: it skips what is there.
+# --arm adds the aarch64 cross toolchain, qemu-user and the arm64 libraries (make arm-check);
+# --gcc11 adds g++-11, JetPack 6's compiler (make gcc11-check).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
+arm=0
+gcc11=0
+for arg in "$@"; do
+  case "$arg" in
+    --arm) arm=1 ;;
+    --gcc11) gcc11=1 ;;
+    *) echo "install-deps.sh: unknown option $arg (expected --arm or --gcc11)" >&2; exit 2 ;;
+  esac
+done
 packages=(
   build-essential cmake ninja-build ccache git pkg-config openssl
   nlohmann-json3-dev libcli11-dev libstb-dev zlib1g-dev libgtest-dev libgmock-dev
   libcpp-httplib-dev
   python3-torch python3-numpy python3-pil   # the PyTorch reference of the parity tests
 )
+((gcc11)) && packages+=(g++-11)
+if ((arm)); then
+  packages+=(crossbuild-essential-arm64 qemu-user)
+  # The arm64 builds of the libraries that ship compiled code or per-architecture files.
+  packages+=(zlib1g-dev:arm64 libgtest-dev:arm64 libgmock-dev:arm64 libstb-dev:arm64
+             libcpp-httplib-dev:arm64)
+fi
+# NAME means this machine's architecture (or an Architecture: all package); NAME:ARCH that one.
+# dpkg-query alone would take an arm64 copy for the native one.
+native="$(dpkg --print-architecture)"
+installed() {
+  local name="${1%%:*}" arch="$native"
+  [[ $1 == *:* ]] && arch="${1#*:}"
+  dpkg-query -W -f='${Status} ${Architecture}\n' "$name" 2>/dev/null |
+    grep -qE "^install ok installed ($arch|all)\$"
+}
 missing=()
 for p in "${packages[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  installed "$p" || missing+=("$p")
 done
 # npm fetches the llama.cpp bundle; a machine may carry its own Node.js, so only a missing
 # npm command brings Debian's.
@@ -20,6 +47,9 @@ if ((${#missing[@]})); then
   sudo=""
   [[ $(id -u) -ne 0 ]] && sudo="sudo"
   echo "installing: ${missing[*]}"
+  if ((arm)) && ! dpkg --print-foreign-architectures | grep -qx arm64; then
+    $sudo dpkg --add-architecture arm64
+  fi
   $sudo apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The Jetson's CPU under emulation: cross-compiles EdgeVLN and llama.cpp for aarch64
+# (cmake/toolchains/aarch64-linux-gnu.cmake), runs the numeric suites under qemu-aarch64, then
+# drives the shipped model over the bench episode and over procedural val_unseen episodes on
+# this machine and under emulation, and compares actions and decision margins
+# (tests/arm/compare_runs.py). Usage: scripts/arm-check.sh [X86_BUILD] [ARM_BUILD]
+# Environment: EDGEVLN_ARM_EPISODES (default 20), EDGEVLN_ARM_WORK (default ARM_BUILD/arm-check).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+x86="${1:-build}"
+arm="${2:-build-arm}"
+episodes="${EDGEVLN_ARM_EPISODES:-20}"
+work="${EDGEVLN_ARM_WORK:-$arm/arm-check}"
+model=data/reference-model
+emulator=(qemu-aarch64 -cpu cortex-a76 -L /usr/aarch64-linux-gnu)
+launcher=()
+command -v ccache >/dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+now() { date +%s; }
+
+start=$(now)
+cmake -S . -B "$arm" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_TOOLCHAIN_FILE="$PWD/cmake/toolchains/aarch64-linux-gnu.cmake" \
+  -DEDGEVLN_BUILD_BENCH=OFF "${launcher[@]}" >/dev/null
+suites=(model_tests vision_tests llm_tests driver_tests prune_tests)
+cmake --build "$arm" -j "$(nproc)" --target edgevln-cli "${suites[@]}"
+file "$arm/bin/edgevln" | grep -q "ARM aarch64" || { echo "arm-check: $arm/bin/edgevln is not an aarch64 program" >&2; exit 1; }
+built=$(now)
+echo "== aarch64 build: $((built - start)) s"
+
+(cd "$arm" && ctest --output-on-failure -R "^($(IFS='|'; echo "${suites[*]}"))\$")
+tested=$(now)
+echo "== aarch64 suites under qemu-aarch64: $((tested - built)) s"
+
+rm -rf "$work"
+mkdir -p "$work/x86" "$work/arm"
+run_args=(run --model "$model/llm.gguf" --vision "$model/vision.gguf" --frames data/bench-episode --threads 2)
+"$x86/bin/edgevln" "${run_args[@]}" --out "$work/x86/bench-episode.jsonl" >/dev/null
+"${emulator[@]}" "$arm/bin/edgevln" "${run_args[@]}" --out "$work/arm/bench-episode.jsonl" >/dev/null
+replayed=$(now)
+echo "== bench episode, both machines: $((replayed - tested)) s"
+
+"$x86/bin/edgevln" episodes --split val_unseen --seed 0 --out "$work/val_unseen.json.gz" >/dev/null
+eval_args=(eval --episodes "$work/val_unseen.json.gz" --agent driver --model "$model/llm.gguf"
+           --vision "$model/vision.gguf" --limit "$episodes" --threads 2)
+"$x86/bin/edgevln" "${eval_args[@]}" --out "$work/x86/eval" >/dev/null
+"${emulator[@]}" "$arm/bin/edgevln" "${eval_args[@]}" --out "$work/arm/eval" >/dev/null
+evaluated=$(now)
+echo "== $episodes val_unseen episodes, both machines: $((evaluated - replayed)) s"
+
+python3 tests/arm/compare_runs.py "$work/x86" "$work/arm"
+echo "== arm-check took $(( $(now) - start )) s"

@@ -1,0 +1,92 @@
+#!/usr/bin/env python3
+"""Compares the shipped model's behaviour on two machines (scripts/arm-check.sh).
+
+Each of X86_DIR and ARM_DIR holds bench-episode.jsonl (`edgevln run --out`: one line per step
+with its action and, for a model call, its decision margin) and, optionally, eval/results.jsonl
+(`edgevln eval`: one line per episode with its action string). bench/gpu-check.sh uses it for
+the GPU backend against the CPU one. Prints the figures and exits 1
+when an action differs; the margins are reported, and where actions part the margin of the
+decision where they first part is shown (a small margin is where the two machines' float
+rounding may pick different tokens).
+"""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+NAMES = ["x86", "aarch64"]
+
+
+def read_lines(path):
+    try:
+        with open(path) as f:
+            return [json.loads(line) for line in f if line.strip()]
+    except (OSError, json.JSONDecodeError) as e:
+        sys.exit(f"compare_runs.py: {path}: {e}")
+
+
+def compare_replay(x86, arm):
+    a = read_lines(x86 / "bench-episode.jsonl")
+    b = read_lines(arm / "bench-episode.jsonl")
+    if len(a) != len(b):
+        print(f"bench episode: {len(a)} steps on {NAMES[0]}, {len(b)} on {NAMES[1]}")
+        return False
+    margins = []
+    first_parting = None
+    for sa, sb in zip(a, b):
+        ma, mb = sa.get("decision_margin"), sb.get("decision_margin")
+        if ma is not None and mb is not None:
+            margins.append((abs(ma - mb), sa["step"], ma, mb))
+        if sa["action"] != sb["action"] and first_parting is None:
+            first_parting = (sa["step"], sa["action"], sb["action"], ma, mb)
+    same = sum(sa["action"] == sb["action"] for sa, sb in zip(a, b))
+    calls = sum(1 for s in a if s.get("generated"))
+    print(f"bench episode: actions equal on {same} of {len(a)} steps ({calls} model calls)")
+    if margins:
+        worst = max(margins)
+        smallest = min(margins, key=lambda m: min(m[2], m[3]))
+        print(f"  decision margins: largest difference {worst[0]:.3g} (step {worst[1]}: "
+              f"{worst[2]:.6g} vs {worst[3]:.6g}); smallest margin {min(smallest[2], smallest[3]):.4g}"
+              f" (step {smallest[1]})")
+    if first_parting:
+        step, xa, xb, ma, mb = first_parting
+        print(f"  first parting at step {step}: action {xa} vs {xb}, margins {ma} vs {mb}")
+    return same == len(a)
+
+
+def compare_eval(x86, arm):
+    def by_id(path):
+        return {r["episode_id"]: r for r in read_lines(path)}
+    a = by_id(x86 / "eval" / "results.jsonl")
+    b = by_id(arm / "eval" / "results.jsonl")
+    if a.keys() != b.keys():
+        print(f"episodes: {NAMES[0]} ran {sorted(a)}, {NAMES[1]} ran {sorted(b)}")
+        return False
+    parted = [i for i in a if a[i]["actions"] != b[i]["actions"]]
+    print(f"val_unseen episodes: actions equal on {len(a) - len(parted)} of {len(a)}")
+    for i in parted:
+        xa, xb = a[i]["actions"], b[i]["actions"]
+        at = next((k for k in range(min(len(xa), len(xb))) if xa[k] != xb[k]), min(len(xa), len(xb)))
+        print(f"  episode {i}: first differs at step {at} ({len(xa)} vs {len(xb)} steps)")
+    metrics = ["success", "spl", "ndtw", "ne", "tl"]
+    differ = [i for i in a if any(a[i].get(m) != b[i].get(m) for m in metrics)]
+    print(f"  metrics (success, SPL, nDTW, NE, TL) equal on {len(a) - len(differ)} of {len(a)}")
+    return not parted and not differ
+
+
+def main():
+    parser = argparse.ArgumentParser(description="Compare two machines' runs of the same model.")
+    parser.add_argument("reference", type=Path)
+    parser.add_argument("other", type=Path)
+    parser.add_argument("--names", default="x86,aarch64", help="the two machines, for the report")
+    args = parser.parse_args()
+    NAMES[:] = args.names.split(",", 1)
+    x86, arm = args.reference, args.other
+    ok = compare_replay(x86, arm)
+    if (x86 / "eval").exists() or (arm / "eval").exists():
+        ok = compare_eval(x86, arm) and ok
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
