@@ -59,7 +59,7 @@ struct Decisions {
 
 Decisions decide(const edgevln::LanguageModel& llm, int actions, const std::vector<int32_t>& answer,
                  const Rows& rows) {
-  edgevln::AnswerDecoder decoder(llm, true, actions, actions);
+  edgevln::driver::AnswerDecoder decoder(llm, true, actions, actions);
   decoder.begin();
   decoder.accept(answer[0]);  // predicted by the prompt's last row, not compared
   Decisions d;
@@ -105,10 +105,10 @@ int main(int argc, char** argv) {
     auto vision = edgevln::VisionEncoder::load(argv[2], runtime);
     auto llm = edgevln::LanguageModel::load(argv[1], llm_options, runtime);
     const auto frame = vision->encode(frames.load(0).rgb);
-    const auto prompt = edgevln::first_turn(frames.instruction(), {}, frame, false);
+    const auto prompt = edgevln::driver::first_turn(frames.instruction(), {}, frame, false);
 
     // The answer: header, actions cycling forward, forward, left, right, then <|im_end|>.
-    const edgevln::AnswerDecoder decoder(*llm, true, actions, actions);
+    const edgevln::driver::AnswerDecoder decoder(*llm, true, actions, actions);
     std::vector<edgevln::Action> chunk;
     const edgevln::Action cycle[] = {edgevln::Action::Forward, edgevln::Action::Forward,
                                      edgevln::Action::TurnLeft, edgevln::Action::TurnRight};

@@ -28,8 +28,9 @@ int main(int argc, char** argv) {
     for (int r = 0; r <= repeats; ++r) {  // r == 0 warms both up
       a->truncate(0);
       b->truncate(0);
-      const auto pa = a->append(edgevln::first_turn("Go to the kitchen.", {}, frame, false));
-      const auto pb = b->append(edgevln::first_turn("Go to the kitchen.", {}, frame, true));
+      const auto pa =
+          a->append(edgevln::driver::first_turn("Go to the kitchen.", {}, frame, false));
+      const auto pb = b->append(edgevln::driver::first_turn("Go to the kitchen.", {}, frame, true));
       if (r == 0) continue;
       ms_plain += pa.ms;
       ms_tapped += pb.ms;

@@ -44,12 +44,12 @@ inline std::string episodes_file(const std::string& split, int count, uint64_t s
   return path;
 }
 
-inline SynthResult tiny_backbone() {
-  SynthOptions options;
+inline model::SynthResult tiny_backbone() {
+  model::SynthOptions options;
   options.preset = "tiny";
   options.seed = 1;
   options.out_dir = scratch_dir("tiny-backbone");
-  return synthesize_backbone(options);
+  return model::synthesize_backbone(options);
 }
 
 }  // namespace edgevln::test

@@ -86,8 +86,9 @@ class RunsFolder {
   std::string seeded_head(const std::string& kind, const bench::Backbone& backbone) const {
     const std::string path = path_ + "/stop-head-" + kind + "-" + backbone.label + ".gguf";
     if (std::filesystem::exists(path)) return path;
-    const LlmConfig llm = read_llm_config(GgufFile(backbone.llm));
-    const int tower = static_cast<int>(read_vision_config(GgufFile(backbone.vision)).width);
+    const model::LlmConfig llm = model::read_llm_config(model::GgufFile(backbone.llm));
+    const int tower =
+        static_cast<int>(model::read_vision_config(model::GgufFile(backbone.vision)).width);
     const stop::HeadConfig c = stop::default_head_config(
         stop::parse_kind(kind, "--stop-head"), static_cast<int>(llm.n_embd), tower,
         stop::default_head_tap_layer(static_cast<int>(llm.n_layer)));

@@ -28,7 +28,7 @@ void add_convert_command(CLI::App& app) {
   cmd->add_flag("--print-map", *print_map, "print 'HF name -> GGUF name' for every tensor");
   cmd->add_flag("--check", *dry_run, "validate the checkpoint and print the plan; write nothing");
   cmd->callback([opts, type, print_map, dry_run] {
-    opts->type = parse_ggml_type(*type, "--type");
+    opts->type = model::parse_ggml_type(*type, "--type");
     const auto start = std::chrono::steady_clock::now();
     const bool tty = isatty(fileno(stderr));
     const auto progress = [tty](const std::string& name, size_t done, size_t total) {

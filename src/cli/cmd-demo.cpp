@@ -89,7 +89,8 @@ void add_demo_command(CLI::App& app) {
     model.threads = a->threads;
     const fs::path head = fs::path(model_dir) / kShippedStopHead;
     if (!a->no_stop_head && fs::exists(head)) model.stop_head = head.string();
-    const TrainedDecoding trained = read_trained_decoding(GgufFile(model.model));
+    const model::TrainedDecoding trained =
+        model::read_trained_decoding(model::GgufFile(model.model));
     if (!trained.constrain_to_actions && !trained.min_chunk_actions && !trained.max_chunk_actions)
       model.driver = train::reference_driver_options();
     const LoadedBackbone backbone = load_backbone(model);

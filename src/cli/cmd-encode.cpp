@@ -25,7 +25,7 @@ void add_encode_command(CLI::App& app) {
     std::vector<float> all;
     for (const auto& path : *images) {
       VisionTiming timing;
-      const auto tokens = encoder->encode(load_image(path), &timing);
+      const auto tokens = encoder->encode(vision::load_image(path), &timing);
       all.insert(all.end(), tokens.begin(), tokens.end());
       std::printf("%s: %d tokens x %d, preprocess %.1f ms, tower+projector+pooling %.1f ms\n",
                   path.c_str(), encoder->tokens_per_frame(), encoder->embedding_dim(),

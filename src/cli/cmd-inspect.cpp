@@ -12,7 +12,7 @@ namespace {
 
 bool is_stop_head(const std::string& path) {
   try {
-    return GgufFile(path).get_string_or("general.architecture", "") == "edgevln-stop-head";
+    return model::GgufFile(path).get_string_or("general.architecture", "") == "edgevln-stop-head";
   } catch (const Error&) {
     return false;  // inspect_files reports what is wrong with it
   }
@@ -30,7 +30,7 @@ void add_inspect_command(CLI::App& app) {
     for (const auto& p : *paths) (is_stop_head(p) ? heads : backbone).push_back(p);
     std::vector<std::string> errors;
     if (!backbone.empty()) {
-      const auto report = inspect_files(backbone);
+      const auto report = model::inspect_files(backbone);
       std::fputs(report.text.c_str(), stdout);
       errors = report.errors;
     }
@@ -40,14 +40,14 @@ void add_inspect_command(CLI::App& app) {
         const stop::HeadConfig c = stop::read_head_file(head).config;
         int llm_width = 0, llm_layers = 0, tower_width = 0;
         for (const auto& p : backbone) {
-          const GgufFile file(p);
+          const model::GgufFile file(p);
           const std::string arch = file.get_string_or("general.architecture", "");
           if (arch == "qwen2") {
-            const LlmConfig l = read_llm_config(file);
+            const model::LlmConfig l = model::read_llm_config(file);
             llm_width = static_cast<int>(l.n_embd);
             llm_layers = static_cast<int>(l.n_layer);
           } else if (arch == "clip") {
-            tower_width = static_cast<int>(read_vision_config(file).width);
+            tower_width = static_cast<int>(model::read_vision_config(file).width);
           }
         }
         if (llm_width > 0 && tower_width > 0) {

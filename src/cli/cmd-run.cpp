@@ -37,7 +37,7 @@ void add_run_command(CLI::App& app) {
     int steps = 0, generations = 0, decode_steps = 0;
     for (size_t i = 0; i < directory.size(); ++i) {
       const auto step = backbone.driver->step(directory.load(i));
-      lines += step_json(step).dump() + "\n";
+      lines += driver::step_json(step).dump() + "\n";
       total_ms += step.timings.total_ms;
       ++steps;
       generations += step.generated;

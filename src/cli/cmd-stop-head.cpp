@@ -48,8 +48,8 @@ void add_collect_command(CLI::App* parent) {
     eval::parse_shard(*shard, &options->run.shard_index, &options->run.shard_count);
     if (!model->stop_head.empty())
       throw Error("--stop-head: a collection runs the backbone without a head");
-    const GgufFile llm_file(model->model);
-    const LlmConfig config = read_llm_config(llm_file);
+    const model::GgufFile llm_file(model->model);
+    const model::LlmConfig config = model::read_llm_config(llm_file);
     ModelArgs args = *model;
     if (args.tap_layers.empty())
       args.tap_layers = stop::default_tap_layers(static_cast<int>(config.n_layer));
@@ -345,10 +345,10 @@ void add_init_command(CLI::App* parent) {
     } else {
       if (model->empty() || vision->empty())
         throw Error("--model and --vision (or --shape) are required");
-      const LlmConfig l = read_llm_config(GgufFile(*model));
+      const model::LlmConfig l = model::read_llm_config(model::GgufFile(*model));
       llm_width = static_cast<int>(l.n_embd);
       layers = static_cast<int>(l.n_layer);
-      tower = static_cast<int>(read_vision_config(GgufFile(*vision)).width);
+      tower = static_cast<int>(model::read_vision_config(model::GgufFile(*vision)).width);
     }
     const int layer = *tap > 0 ? *tap : stop::default_head_tap_layer(layers);
     stop::HeadConfig c =

@@ -13,7 +13,7 @@ namespace edgevln::cli {
 void add_synth_command(CLI::App& app) {
   auto* cmd =
       app.add_subcommand("synth", "Write a synthetic backbone pair (llm.gguf, vision.gguf)");
-  auto opts = std::make_shared<SynthOptions>();
+  auto opts = std::make_shared<model::SynthOptions>();
   auto ffn = std::make_shared<std::string>("f16");
   auto weights = std::make_shared<std::string>("f16");
   cmd->add_option("--preset", opts->preset,
@@ -55,7 +55,7 @@ void add_synth_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--out", opts->out_dir, "output directory")->required();
   cmd->callback([opts, ffn, weights, parts, tower, position_std] {
-    using VisionInit = SynthOptions::VisionInit;
+    using VisionInit = model::SynthOptions::VisionInit;
     opts->vision_init = *tower == "structured" ? VisionInit::Structured
                         : *tower == "located"  ? VisionInit::Located
                                                : VisionInit::Random;
@@ -65,12 +65,12 @@ void add_synth_command(CLI::App& app) {
     opts->write_vision = parts->find("vision") != std::string::npos;
     if (!opts->write_llm && !opts->write_vision)
       throw Error("--parts: expected llm, vision or llm,vision, got '" + *parts + "'");
-    opts->ffn_type = parse_ggml_type(*ffn, "--ffn-type");
-    opts->weight_type = parse_ggml_type(*weights, "--weight-type");
-    if (!is_float_type(opts->weight_type))
+    opts->ffn_type = model::parse_ggml_type(*ffn, "--ffn-type");
+    opts->weight_type = model::parse_ggml_type(*weights, "--weight-type");
+    if (!model::is_float_type(opts->weight_type))
       throw Error("--weight-type: expected f32, f16 or bf16 (only FFN weights are quantized)");
     const auto result =
-        synthesize_backbone(*opts, [](const std::string& name, size_t done, size_t total) {
+        model::synthesize_backbone(*opts, [](const std::string& name, size_t done, size_t total) {
           if (isatty(fileno(stderr))) {
             std::fprintf(stderr, "\r[%zu/%zu] %-40s", done, total, name.c_str());
             if (done == total) std::fprintf(stderr, "\n");

@@ -37,9 +37,10 @@ void add_turn_command(CLI::App& app) {
     auto llm = LanguageModel::load(a->model, llm_options, runtime);
     auto vision = VisionEncoder::load(a->vision, runtime);
     std::vector<Image> memory;
-    for (const auto& path : a->memory) memory.push_back(load_image(path));
-    const auto report = run_first_turn(*llm, *vision, a->instruction, memory, load_image(a->image),
-                                       a->tap_layer != -1, a->max_tokens);
+    for (const auto& path : a->memory) memory.push_back(vision::load_image(path));
+    const auto report =
+        run_first_turn(*llm, *vision, a->instruction, memory, vision::load_image(a->image),
+                       a->tap_layer != -1, a->max_tokens);
     print_turn(report);
     if (!a->dump.empty()) dump_turn(report, *llm, a->dump);
   });

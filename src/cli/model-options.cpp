@@ -64,11 +64,11 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->add_option("--min-chunk", a.min_chunk,
                   "fewest actions per chunk with --constrain (default: the model file's, else " +
                       std::to_string(defaults.min_chunk_actions) + ")")
-      ->check(CLI::Range(1, kMaxChunkActions));
+      ->check(CLI::Range(1, model::kMaxChunkActions));
   cmd->add_option("--max-chunk", a.max_chunk,
                   "most actions per chunk with --constrain (default: the model file's, else " +
                       std::to_string(defaults.max_chunk_actions) + ")")
-      ->check(CLI::Range(1, kMaxChunkActions));
+      ->check(CLI::Range(1, model::kMaxChunkActions));
   cmd->add_flag("--full-head", a.full_head,
                 "with --constrain: llama.cpp's full output head, not the grammar's 5 rows "
                 "(same choices, slower; for checks)");
@@ -131,8 +131,9 @@ DriverOptions driver_options(const ModelArgs& a) {
     if (a.stop_min_steps >= 0) trigger.min_steps = a.stop_min_steps;
     options.stop_trigger = trigger;
   }
-  const TrainedDecoding trained =
-      a.model.empty() ? TrainedDecoding{} : read_trained_decoding(GgufFile(a.model));
+  const model::TrainedDecoding trained =
+      a.model.empty() ? model::TrainedDecoding{}
+                      : model::read_trained_decoding(model::GgufFile(a.model));
   if (a.no_constrain || a.constrain)
     options.constrain_to_actions = a.constrain;
   else
@@ -145,8 +146,8 @@ DriverOptions driver_options(const ModelArgs& a) {
   if (options.constrain_to_actions && options.min_chunk_actions > options.max_chunk_actions)
     throw Error("chunk lengths " + std::to_string(options.min_chunk_actions) + ".." +
                 std::to_string(options.max_chunk_actions) + " (--min-chunk/--max-chunk, else " +
-                a.model + "'s " + keys::kDriverMinChunk + "/" + keys::kDriverMaxChunk +
-                "): expected min <= max");
+                a.model + "'s " + model::keys::kDriverMinChunk + "/" +
+                model::keys::kDriverMaxChunk + "): expected min <= max");
   return options;
 }
 
@@ -175,10 +176,10 @@ LoadedBackbone load_models(const ModelArgs& a) {
   if (!a.stop_head.empty()) {
     b.stop_head = StopHead::load(a.stop_head);
     // Before the LLM is asked to tap the head's layer: the head's widths against the files.
-    const LlmConfig llm = read_llm_config(GgufFile(a.model));
-    stop::check_head_fits(*b.stop_head, a.stop_head, static_cast<int>(llm.n_embd),
-                          static_cast<int>(llm.n_layer),
-                          static_cast<int>(read_vision_config(GgufFile(a.vision)).width));
+    const model::LlmConfig llm = model::read_llm_config(model::GgufFile(a.model));
+    stop::check_head_fits(
+        *b.stop_head, a.stop_head, static_cast<int>(llm.n_embd), static_cast<int>(llm.n_layer),
+        static_cast<int>(model::read_vision_config(model::GgufFile(a.vision)).width));
     const int layer = b.stop_head->tap_layer();
     if (layer >= 1 && std::find(taps.begin(), taps.end(), layer) == taps.end())
       taps.push_back(layer);

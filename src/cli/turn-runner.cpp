@@ -27,13 +27,13 @@ TurnReport run_first_turn(LanguageModel& llm, VisionEncoder& vision, const std::
   report.vision_ms += timing.preprocess_ms + timing.compute_ms;
 
   llm.truncate(0);
-  report.prompt = first_turn(instruction, memory_blocks, std::move(current_block), tap);
+  report.prompt = driver::first_turn(instruction, memory_blocks, std::move(current_block), tap);
   const auto prefill = llm.append(report.prompt);
   report.first_logits = llm.logits();
-  const AnswerDecoder unconstrained(llm, false, 1, 1);
+  const driver::AnswerDecoder unconstrained(llm, false, 1, 1);
   const auto generation = llm.generate(max_tokens, unconstrained.stop_tokens());
   report.text = generation.text;
-  report.actions = parse_actions(generation.text);
+  report.actions = driver::parse_actions(generation.text);
   report.prompt_tokens = prefill.tokens;
   report.prefill_ms = prefill.ms;
   report.decode_ms = generation.decode_ms;

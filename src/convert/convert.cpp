@@ -62,7 +62,7 @@ void plan_llm(Plan& p, ggml_type type) {
   add(l, "model.embed_tokens.weight", "token_embd.weight", "llm", {v, e}, type);
   for (uint32_t i = 0; i < c.layers; ++i) {
     const std::string hf = "model.layers." + std::to_string(i) + ".";
-    auto g = [&](const char* s) { return llm_layer_tensor(i, s); };
+    auto g = [&](const char* s) { return model::llm_layer_tensor(i, s); };
     add(l, hf + "input_layernorm.weight", g("attn_norm.weight"), "llm", {e}, type);
     add(l, hf + "self_attn.q_proj.weight", g("attn_q.weight"), "llm", {e, e}, type);
     add(l, hf + "self_attn.q_proj.bias", g("attn_q.bias"), "llm", {e}, type);
@@ -93,7 +93,7 @@ void plan_vision(Plan& p, ggml_type type) {
       {grid * grid, w}, type);
   for (uint32_t i = 0; i < c.feature_layer; ++i) {
     const std::string hf = t + "encoder.layers." + std::to_string(i) + ".";
-    auto g = [&](const std::string& s) { return vision_layer_tensor(i, s.c_str()); };
+    auto g = [&](const std::string& s) { return model::vision_layer_tensor(i, s.c_str()); };
     const std::pair<const char*, const char*> square[] = {{"self_attn.q_proj", "attn_q"},
                                                           {"self_attn.k_proj", "attn_k"},
                                                           {"self_attn.v_proj", "attn_v"},
@@ -127,7 +127,7 @@ void check_tokenizer(Plan& p) {
                          "; the Qwen2 tokenizer of " + p.vocab_path + " is used unchecked");
     return;
   }
-  GgufFile vocab(p.vocab_path);
+  model::GgufFile vocab(p.vocab_path);
   gguf_context* g = vocab.raw();
   const int64_t tokens_id = gguf_find_key(g, "tokenizer.ggml.tokens");
   if (tokens_id < 0) throw Error(p.vocab_path + ": missing key 'tokenizer.ggml.tokens'");
@@ -181,8 +181,8 @@ Plan make_plan(const ConvertOptions& o, const SafetensorsCheckpoint& ckpt) {
   Plan p;
   p.config = read_checkpoint_config(o.hf_dir);
   p.warnings = p.config.warnings;
-  p.vocab_path = o.vocab_path.empty() ? default_vocab_path() : o.vocab_path;
-  if (!is_float_type(o.type))
+  p.vocab_path = o.vocab_path.empty() ? model::default_vocab_path() : o.vocab_path;
+  if (!model::is_float_type(o.type))
     throw Error(std::string("convert: --type ") + ggml_type_name(o.type) +
                 ": expected f16, bf16 or f32 (quantize afterwards with edgevln quantize)");
   plan_llm(p, o.type);
@@ -243,9 +243,9 @@ Plan make_plan(const ConvertOptions& o, const SafetensorsCheckpoint& ckpt) {
   return p;
 }
 
-LlmConfig llm_config(const HfCheckpointConfig& hf) {
+model::LlmConfig llm_config(const HfCheckpointConfig& hf) {
   const auto& h = hf.llm;
-  LlmConfig c;
+  model::LlmConfig c;
   c.n_layer = h.layers;
   c.n_embd = h.hidden;
   c.n_ff = h.ff;
@@ -259,9 +259,9 @@ LlmConfig llm_config(const HfCheckpointConfig& hf) {
 }
 
 // Only the layers StreamVLN runs are stored (plan_vision), so block_count = feature_layer.
-VisionConfig vision_config(const HfCheckpointConfig& hf) {
+model::VisionConfig vision_config(const HfCheckpointConfig& hf) {
   const auto& h = hf.vision;
-  VisionConfig c;
+  model::VisionConfig c;
   c.image_size = h.image_size;
   c.patch_size = h.patch_size;
   c.width = h.hidden;
@@ -276,7 +276,7 @@ VisionConfig vision_config(const HfCheckpointConfig& hf) {
   return c;
 }
 
-void set_generation_keys(GgufWriter& w, const HfGenerationConfig& g) {
+void set_generation_keys(model::GgufWriter& w, const HfGenerationConfig& g) {
   w.set_f32(keys::kRepetitionPenalty, g.repetition_penalty);
   if (g.temperature) w.set_f32(keys::kTemperature, *g.temperature);
   if (g.top_p) w.set_f32(keys::kTopP, *g.top_p);
@@ -294,14 +294,14 @@ std::vector<int64_t> ggml_shape(const std::vector<int64_t>& hf) {
 uint64_t write_file(const std::string& path, const Plan& p, const std::vector<TensorMapping>& list,
                     bool llm, const SafetensorsCheckpoint& ckpt, const std::string& name,
                     const ConvertProgress& progress, size_t& done, size_t total) {
-  GgufWriter writer(path);
+  model::GgufWriter writer(path);
   if (llm) {
-    copy_qwen2_tokenizer(writer, p.vocab_path, p.config.llm.vocab, p.extra_tokens);
-    write_llm_config(writer, llm_config(p.config));
+    model::copy_qwen2_tokenizer(writer, p.vocab_path, p.config.llm.vocab, p.extra_tokens);
+    model::write_llm_config(writer, llm_config(p.config));
     writer.set_string("general.name", name);
     set_generation_keys(writer, p.config.generation);
   } else {
-    write_vision_config(writer, vision_config(p.config));
+    model::write_vision_config(writer, vision_config(p.config));
     writer.set_string("general.name", name + "-vision");
   }
   writer.set_string(keys::kSource, p.config.dir);
@@ -318,7 +318,7 @@ uint64_t write_file(const std::string& path, const Plan& p, const std::vector<Te
       const int64_t n = std::min(chunk, nrows - r0);
       rows.resize(static_cast<size_t>(n * n_per_row));
       ckpt.read_rows_f32(t, r0, n, rows.data());
-      const auto encoded = encode_rows(m.type, rows.data(), n, n_per_row);
+      const auto encoded = model::encode_rows(m.type, rows.data(), n, n_per_row);
       writer.write_tensor_part(encoded.data(), encoded.size());
       bytes += encoded.size();
     }
@@ -411,8 +411,8 @@ ConvertResult convert_checkpoint(const ConvertOptions& options, const ConvertPro
   r.vision_bytes =
       write_file(r.vision_path, p, p.vision, false, ckpt, name, progress, done, total);
   // The written pair must pass the loaders' own validation.
-  read_llm_config(GgufFile(r.llm_path));
-  read_vision_config(GgufFile(r.vision_path));
+  model::read_llm_config(model::GgufFile(r.llm_path));
+  model::read_vision_config(model::GgufFile(r.vision_path));
   return r;
 }
 

@@ -2,7 +2,7 @@
 
 #include <cstring>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 std::vector<Action> parse_actions(const std::string& text) {
   struct Pattern {
@@ -32,4 +32,4 @@ std::vector<Action> parse_actions(const std::string& text) {
   return actions;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 std::vector<Action> parse_actions(const std::string& text);
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

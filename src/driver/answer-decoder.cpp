@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <limits>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 namespace {
 int32_t single_token(const LanguageModel& llm, const char* text) {
@@ -84,4 +84,4 @@ std::vector<int32_t> AnswerDecoder::chunk_tokens(const std::vector<Action>& chun
   return ids;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

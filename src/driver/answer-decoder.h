@@ -7,7 +7,7 @@
 
 #include <vector>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 class AnswerDecoder {
  public:
@@ -45,4 +45,4 @@ class AnswerDecoder {
   int actions_done_ = 0;
 };
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

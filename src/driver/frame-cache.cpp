@@ -1,6 +1,6 @@
 #include "driver/frame-cache.h"
 
-namespace edgevln {
+namespace edgevln::driver {
 
 CachedFrame& FrameCache::put(int step, Image image) {
   CachedFrame& frame = frames_[step];
@@ -29,4 +29,4 @@ DriverMemory FrameCache::memory() const {
   return m;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

@@ -11,7 +11,7 @@
 #include "driver/memory-schedule.h"
 #include "prune/cell-geometry.h"
 
-namespace edgevln {
+namespace edgevln::driver {
 
 struct CachedFrame {
   Image image;
@@ -33,4 +33,4 @@ class FrameCache {
   std::map<int, CachedFrame> frames_;
 };
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 std::vector<int> memory_steps(int window_start_step, int memory_frames) {
   std::vector<int> steps;
@@ -32,4 +32,4 @@ bool may_become_memory(int frame_step, int now, const WindowSchedule& schedule) 
   return false;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

@@ -4,7 +4,7 @@
 
 #include <vector>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 // Steps 0, s, 2s, ... < t0 with s = t0 / memory_frames (StreamVLN's slice(0, t0, t0 // 8)),
 // at most memory_frames of them. With t0 < memory_frames (possible only when windows drift)
@@ -24,4 +24,4 @@ struct WindowSchedule {
 // that s = t0 / M must divide the frame step (so t0 < (frame_step + 1) * M).
 bool may_become_memory(int frame_step, int now, const WindowSchedule& schedule);
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 nlohmann::json step_json(const StepResult& r) {
   nlohmann::json j = {
@@ -60,4 +60,4 @@ nlohmann::json driver_options_json(const DriverOptions& o) {
   return j;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

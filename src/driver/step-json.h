@@ -6,10 +6,10 @@
 
 #include <nlohmann/json.hpp>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 nlohmann::json step_json(const StepResult& step);
 // Every driver setting that changes what the driver computes (records of runs that resume).
 nlohmann::json driver_options_json(const DriverOptions& options);
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

@@ -23,7 +23,7 @@
 #include "stop/stop-trigger.h"
 #include "vision/image-resize.h"
 
-namespace edgevln {
+namespace edgevln::driver {
 
 namespace {
 
@@ -156,7 +156,7 @@ StepResult StreamVlnDriver::step(const Observation& observation) {
   if (!fast() || calls || memory_candidate) {
     const int size = vision_.image_size();
     CachedFrame& frame = frames_.put(
-        step_, fast() ? resize_bicubic_pil(observation.rgb, size, size) : observation.rgb);
+        step_, fast() ? vision::resize_bicubic_pil(observation.rgb, size, size) : observation.rgb);
     if (memory_candidate && options_.prune.enabled && observation.has_depth &&
         observation.has_pose) {
       const auto prune_start = Clock::now();
@@ -350,9 +350,13 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
 
 }  // namespace
 
+}  // namespace edgevln::driver
+
+namespace edgevln {
+
 std::unique_ptr<Driver> Driver::create(VisionEncoder& vision, LanguageModel& llm,
                                        const DriverOptions& options, const StopHead* stop_head) {
-  return std::make_unique<StreamVlnDriver>(vision, llm, options, stop_head);
+  return std::make_unique<driver::StreamVlnDriver>(vision, llm, options, stop_head);
 }
 
 }  // namespace edgevln

@@ -1,6 +1,6 @@
 #include "driver/streamvln-prompt.h"
 
-namespace edgevln {
+namespace edgevln::driver {
 
 namespace {
 const char* const kSystem = "<|im_start|>system\nYou are a helpful assistant.<|im_end|>\n";
@@ -59,4 +59,4 @@ std::vector<Segment> later_turn(std::vector<float> current_frame, bool tap_curre
   return segments;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

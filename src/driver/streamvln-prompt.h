@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace edgevln {
+namespace edgevln::driver {
 
 // The phrases StreamVLN's evaluation picks from before the current image.
 const std::vector<std::string>& streamvln_image_phrases();
@@ -32,4 +32,4 @@ std::vector<Segment> first_turn(const std::string& instruction,
 std::vector<Segment> later_turn(std::vector<float> current_frame, bool tap_current,
                                 const std::string& image_phrase = "you can see ");
 
-}  // namespace edgevln
+}  // namespace edgevln::driver

@@ -73,10 +73,10 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
 Observation FrameDirectory::load(size_t index) const {
   const Frame& frame = frames_.at(index);
   Observation o;
-  o.rgb = load_image(dir_ + "/frames/" + frame_name(index));
+  o.rgb = vision::load_image(dir_ + "/frames/" + frame_name(index));
   const std::string depth_path = dir_ + "/depth/" + frame_name(index);
   if (std::filesystem::exists(depth_path)) {
-    o.depth = decode_depth_png_mm(read_file(depth_path), depth_path);
+    o.depth = vision::decode_depth_png_mm(read_file(depth_path), depth_path);
     o.has_depth = true;
   }
   o.has_pose = frame.has_pose;
@@ -84,10 +84,6 @@ Observation FrameDirectory::load(size_t index) const {
   o.intrinsics = frame.intrinsics;
   return o;
 }
-
-}  // namespace edgevln::eval
-
-namespace edgevln {
 
 namespace {
 
@@ -110,8 +106,12 @@ class RecordedFramesImpl final : public RecordedFrames {
 
 }  // namespace
 
+}  // namespace edgevln::eval
+
+namespace edgevln {
+
 std::unique_ptr<RecordedFrames> RecordedFrames::open(const std::string& dir) {
-  return std::make_unique<RecordedFramesImpl>(dir);
+  return std::make_unique<eval::RecordedFramesImpl>(dir);
 }
 
 }  // namespace edgevln

@@ -37,6 +37,10 @@ Segment Segment::from_embeddings(std::vector<float> rows, bool tap) {
   return segment;
 }
 
+}  // namespace edgevln
+
+namespace edgevln::llm {
+
 namespace {
 
 // State the eval callback reads: which tensors to copy and which rows of this ubatch, and
@@ -124,8 +128,9 @@ class LlamaLanguageModel final : public LanguageModel {
   int position_ = 0;
   size_t n_vocab_ = 0;
   std::vector<int> tap_layers_;
-  mutable std::unique_ptr<GgufFile> table_file_;  // embed_tokens' reader, opened on first use
-  std::vector<float> logit_rows_;                 // kept rows of the last decode, n_vocab_ each
+  // embed_tokens' reader, opened on first use
+  mutable std::unique_ptr<model::GgufFile> table_file_;
+  std::vector<float> logit_rows_;  // kept rows of the last decode, n_vocab_ each
   Tap tap_;
   bool head_on_cpu_ = true;
   bool repack_weights_ = true;
@@ -142,8 +147,8 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   install_backend_log_filter();
   uint32_t n_layer = 0;
   {
-    GgufFile file(path);  // clear errors before llama.cpp sees the file
-    n_layer = read_llm_config(file).n_layer;
+    model::GgufFile file(path);  // clear errors before llama.cpp sees the file
+    n_layer = model::read_llm_config(file).n_layer;
   }
   for (size_t i = 0; i < options.tap_layers.size(); ++i) {
     const int layer = options.tap_layers[i];
@@ -236,13 +241,13 @@ std::string LlamaLanguageModel::detokenize(const std::vector<int32_t>& tokens) c
 }
 
 std::vector<float> LlamaLanguageModel::embed_tokens(const std::vector<int32_t>& tokens) const {
-  if (!table_file_) table_file_ = std::make_unique<GgufFile>(path_);
-  const GgufFile& file = *table_file_;
-  const TensorInfo* found = file.find_tensor("token_embd.weight");
+  if (!table_file_) table_file_ = std::make_unique<model::GgufFile>(path_);
+  const model::GgufFile& file = *table_file_;
+  const model::TensorInfo* found = file.find_tensor("token_embd.weight");
   if (!found || found->shape.size() != 2 || found->shape[0] != n_embd_)
     throw Error(path_ + ": token_embd.weight: expected a matrix of rows of " +
                 std::to_string(n_embd_) + " floats");
-  const TensorInfo& table = *found;
+  const model::TensorInfo& table = *found;
   const auto* traits = ggml_get_type_traits(table.type);
   if (!traits->to_float && table.type != GGML_TYPE_F32)
     throw Error(path_ + ": token_embd.weight: type " + ggml_type_name(table.type) +
@@ -386,7 +391,7 @@ void LlamaLanguageModel::restrict_logits(const std::vector<int32_t>& tokens) {
                   ", outside the vocabulary of " + std::to_string(n_vocab_));
   std::unique_ptr<RestrictedHead> head;
   if (!tokens.empty() && head_on_cpu_) {
-    const GgufFile file(path_);
+    const model::GgufFile file(path_);
     if (RestrictedHead::can_compute(file))
       head = std::make_unique<RestrictedHead>(file, tokens, n_embd_, static_cast<int>(n_vocab_),
                                               repack_weights_);
@@ -508,9 +513,13 @@ Generation LlamaLanguageModel::generate(int max_tokens, const std::vector<int32_
 
 }  // namespace
 
+}  // namespace edgevln::llm
+
+namespace edgevln {
+
 std::unique_ptr<LanguageModel> LanguageModel::load(const std::string& path, const Options& options,
                                                    const RuntimeOptions& runtime) {
-  return std::make_unique<LlamaLanguageModel>(path, options, runtime);
+  return std::make_unique<llm::LlamaLanguageModel>(path, options, runtime);
 }
 
 }  // namespace edgevln

@@ -11,12 +11,12 @@
 #include "ggml.h"
 #include "model/gguf-file.h"
 
-namespace edgevln {
+namespace edgevln::llm {
 
 namespace {
 
-const TensorInfo* head_matrix(const GgufFile& file) {
-  const TensorInfo* head = file.find_tensor("output.weight");
+const model::TensorInfo* head_matrix(const model::GgufFile& file) {
+  const model::TensorInfo* head = file.find_tensor("output.weight");
   return head ? head : file.find_tensor("token_embd.weight");
 }
 
@@ -52,8 +52,8 @@ ggml_backend_buffer_type_t head_buffer_type(ggml_tensor* weights, bool repack) {
 
 }  // namespace
 
-bool RestrictedHead::can_compute(const GgufFile& file) {
-  const TensorInfo* head = head_matrix(file);
+bool RestrictedHead::can_compute(const model::GgufFile& file) {
+  const model::TensorInfo* head = head_matrix(file);
   if (!head) return false;
   for (const char* extra : {"output.bias", "output.scale", "output.input_scale"})
     if (file.find_tensor(extra)) return false;
@@ -61,14 +61,14 @@ bool RestrictedHead::can_compute(const GgufFile& file) {
   return traits && traits->vec_dot;
 }
 
-RestrictedHead::RestrictedHead(const GgufFile& file, std::vector<int32_t> tokens, int n_embd,
+RestrictedHead::RestrictedHead(const model::GgufFile& file, std::vector<int32_t> tokens, int n_embd,
                                int n_vocab, bool repack)
     : tokens_(std::move(tokens)), n_embd_(n_embd), n_vocab_(n_vocab) {
-  const TensorInfo* head = head_matrix(file);
+  const model::TensorInfo* head = head_matrix(file);
   if (!head) throw Error(file.path() + ": no output.weight or token_embd.weight tensor");
   if (head->shape.size() != 2 || head->shape[0] != n_embd || head->shape[1] != n_vocab)
     throw Error(file.path() + ": tensor '" + head->name + "' has shape " +
-                shape_string(head->shape) + ", expected [" + std::to_string(n_embd) + ", " +
+                model::shape_string(head->shape) + ", expected [" + std::to_string(n_embd) + ", " +
                 std::to_string(n_vocab) + "]");
   // Zero rows pad the matrix to a multiple of 16 rows, as the full head's 152,064 are: ggml-cpu
   // hands several hidden rows to llamafile's tinyBLAS, and picks a repacked layout, only for
@@ -146,4 +146,4 @@ void RestrictedHead::logits(const float* hidden, int rows, float* out) const {
   }
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::llm

@@ -10,18 +10,20 @@
 
 #include "ggml-backend.h"
 
-namespace edgevln {
-
+namespace edgevln::model {
 class GgufFile;
+}
+
+namespace edgevln::llm {
 
 class RestrictedHead {
  public:
   // Whether the file's head is one matrix product (no bias or scale tensors) in a type
   // ggml-cpu multiplies; otherwise the full head must run.
-  static bool can_compute(const GgufFile& file);
+  static bool can_compute(const model::GgufFile& file);
   // The rows `tokens` (in range: the caller checks) of the file's output matrix (output.weight,
   // else the tied token_embd); `repack` as RuntimeOptions::repack_weights.
-  RestrictedHead(const GgufFile& file, std::vector<int32_t> tokens, int n_embd, int n_vocab,
+  RestrictedHead(const model::GgufFile& file, std::vector<int32_t> tokens, int n_embd, int n_vocab,
                  bool repack);
   ~RestrictedHead();
   RestrictedHead(const RestrictedHead&) = delete;
@@ -42,4 +44,4 @@ class RestrictedHead {
   ggml_tensor* weights_ = nullptr;  // n_embd x (tokens padded to 16), the file's type
 };
 
-}  // namespace edgevln
+}  // namespace edgevln::llm

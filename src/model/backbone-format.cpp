@@ -5,7 +5,7 @@
 #include "gguf.h"
 #include "model/gguf-writer.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 namespace {
 
@@ -251,4 +251,4 @@ std::string backbone_pair_mismatch(const std::string& llm_path, uint32_t n_embd,
          llm_path + ")";
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::model

@@ -8,7 +8,7 @@
 
 #include "model/gguf-file.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 class GgufWriter;
 
@@ -91,4 +91,4 @@ std::string vision_layer_tensor(uint32_t layer, const char* suffix);
 // llm.output, llm.norms, vision.tower, vision.projector.
 std::string tensor_part(const std::string& name);
 
-}  // namespace edgevln
+}  // namespace edgevln::model

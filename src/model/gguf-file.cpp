@@ -9,7 +9,7 @@
 #include "common/atomic-file.h"
 #include "gguf.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 std::string shape_string(const std::vector<int64_t>& shape) {
   std::string text = "[";
@@ -193,4 +193,4 @@ void GgufFile::read_tensor_bytes(const TensorInfo& tensor, uint64_t start, uint6
   if (!ok) throw Error(path_ + ": short read of tensor '" + tensor.name + "'");
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::model

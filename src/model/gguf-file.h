@@ -10,7 +10,7 @@
 
 struct gguf_context;
 
-namespace edgevln {
+namespace edgevln::model {
 
 struct TensorInfo {
   std::string name;
@@ -62,4 +62,4 @@ class GgufFile {
 
 std::string shape_string(const std::vector<int64_t>& shape);
 
-}  // namespace edgevln
+}  // namespace edgevln::model

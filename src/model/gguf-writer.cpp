@@ -4,7 +4,7 @@
 
 #include "gguf.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 namespace {
 constexpr size_t kMaxTensors = 8192;
@@ -115,4 +115,4 @@ void GgufWriter::finish() {
   file_.commit();
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::model

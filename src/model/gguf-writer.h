@@ -13,7 +13,7 @@
 struct gguf_context;
 struct ggml_context;
 
-namespace edgevln {
+namespace edgevln::model {
 
 class GgufWriter {
  public:
@@ -53,4 +53,4 @@ class GgufWriter {
   bool header_written_ = false;
 };
 
-}  // namespace edgevln
+}  // namespace edgevln::model

@@ -12,7 +12,7 @@
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 const std::vector<ActionToken>& streamvln_action_tokens() {
   static const std::vector<ActionToken> tokens = {
@@ -166,4 +166,4 @@ InspectReport inspect_files(const std::vector<std::string>& paths) {
   return report;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::model

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-namespace edgevln {
+namespace edgevln::model {
 
 struct InspectReport {
   std::string text;                 // human-readable summary of every file
@@ -20,4 +20,4 @@ struct ActionToken {
 };
 const std::vector<ActionToken>& streamvln_action_tokens();
 
-}  // namespace edgevln
+}  // namespace edgevln::model

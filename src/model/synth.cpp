@@ -20,7 +20,7 @@
 #include "model/tensor-encode.h"
 #include "model/tokenizer-copy.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 namespace {
 
@@ -480,4 +480,4 @@ SynthResult synthesize_backbone(const SynthOptions& options, const ProgressFn& p
   return result;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::model

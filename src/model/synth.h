@@ -8,7 +8,7 @@
 
 #include "ggml.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 struct SynthOptions {
   std::string preset = "tiny";  // tiny | micro | parity-small | parity-384 | streamvln-8b
@@ -60,4 +60,4 @@ using ProgressFn = std::function<void(const std::string& tensor, size_t done, si
 std::string default_vocab_path();
 SynthResult synthesize_backbone(const SynthOptions& options, const ProgressFn& progress = {});
 
-}  // namespace edgevln
+}  // namespace edgevln::model

@@ -7,7 +7,7 @@
 
 #include "ggml-cpu.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 ggml_type parse_ggml_type(const std::string& name, const std::string& what) {
   std::string lower = name;
@@ -64,4 +64,4 @@ std::vector<float> decode_rows(ggml_type type, const void* data, int64_t nrows, 
   return out;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::model

@@ -8,7 +8,7 @@
 
 #include "ggml.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 // Parses a ggml type name ("f16", "Q4_0", "iq4_nl", ...); throws naming `what` on failure.
 ggml_type parse_ggml_type(const std::string& name, const std::string& what);
@@ -21,4 +21,4 @@ std::vector<uint8_t> encode_rows(ggml_type type, const float* rows, int64_t nrow
 // Decodes rows of `type` to F32.
 std::vector<float> decode_rows(ggml_type type, const void* data, int64_t nrows, int64_t n_per_row);
 
-}  // namespace edgevln
+}  // namespace edgevln::model

@@ -8,7 +8,7 @@
 #include "model/gguf-file.h"
 #include "model/gguf-writer.h"
 
-namespace edgevln {
+namespace edgevln::model {
 
 void copy_qwen2_tokenizer(GgufWriter& writer, const std::string& vocab_path, uint32_t n_vocab,
                           const std::map<int64_t, std::pair<std::string, bool>>& extra) {
@@ -60,4 +60,4 @@ void copy_qwen2_tokenizer(GgufWriter& writer, const std::string& vocab_path, uin
   gguf_set_arr_data(dst, "tokenizer.ggml.token_type", GGUF_TYPE_INT32, types.data(), types.size());
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::model

@@ -7,15 +7,15 @@
 #include <string>
 #include <utility>
 
-namespace edgevln {
+namespace edgevln::model {
 class GgufWriter;
 }
 
-namespace edgevln {
+namespace edgevln::model {
 
 // `extra`: id -> (text, special) for checkpoint-added tokens in padding slots (e.g. StreamVLN's
 // <image>, <memory>); they replace [PADn] there, typed CONTROL or USER_DEFINED.
 void copy_qwen2_tokenizer(GgufWriter& writer, const std::string& vocab_path, uint32_t n_vocab,
                           const std::map<int64_t, std::pair<std::string, bool>>& extra = {});
 
-}  // namespace edgevln
+}  // namespace edgevln::model

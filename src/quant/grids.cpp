@@ -169,8 +169,8 @@ Grid parse_grid(const std::string& name, const std::string& what) {
 void fake_quantize_rows(const Grid& grid, float* rows, int64_t nrows, int64_t n_per_row,
                         const float* imatrix) {
   if (grid.kind == GridKind::Ggml) {
-    const auto bytes = encode_rows(grid.ggml, rows, nrows, n_per_row, imatrix);
-    const auto back = decode_rows(grid.ggml, bytes.data(), nrows, n_per_row);
+    const auto bytes = model::encode_rows(grid.ggml, rows, nrows, n_per_row, imatrix);
+    const auto back = model::decode_rows(grid.ggml, bytes.data(), nrows, n_per_row);
     for (size_t i = 0; i < back.size(); ++i) rows[i] = f16_round(back[i]);
     return;
   }

@@ -17,12 +17,12 @@ bool ends_with(const std::string& s, const std::string& suffix) {
 }
 
 ImportanceMatrix load_gguf(const std::string& path) {
-  GgufFile file(path);
+  model::GgufFile file(path);
   ImportanceMatrix out;
   for (const auto& t : file.tensors()) {
     if (!ends_with(t.name, ".in_sum2")) continue;
     const std::string name = t.name.substr(0, t.name.size() - 8);
-    const TensorInfo* counts = file.find_tensor(name + ".counts");
+    const model::TensorInfo* counts = file.find_tensor(name + ".counts");
     if (!counts) throw Error(path + ": tensor '" + name + ".counts' missing for '" + t.name + "'");
     if (t.type != GGML_TYPE_F32 || counts->type != GGML_TYPE_F32)
       throw Error(path + ": tensor '" + t.name + "' or its counts is not F32");

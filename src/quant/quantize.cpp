@@ -23,7 +23,7 @@ namespace edgevln::quant {
 
 namespace {
 
-void set_metadata(GgufWriter& writer, const MetadataOverride& m) {
+void set_metadata(model::GgufWriter& writer, const MetadataOverride& m) {
   using Type = MetadataOverride::Type;
   switch (m.type) {
     case Type::Int:  // uint32 where it fits, as our writers and llama.cpp's count keys are
@@ -160,11 +160,12 @@ MetadataOverride parse_metadata_override(const std::string& text) {
     throw Error(not_one);
   }
   // The keys the driver reads: a file that every command would refuse is refused here.
-  if (m.key == keys::kDriverConstrain && m.type != Type::Bool)
-    throw Error(what + ": " + keys::kDriverConstrain + " is a bool");
-  if ((m.key == keys::kDriverMinChunk || m.key == keys::kDriverMaxChunk) &&
-      (m.type != Type::Int || m.int_value < 1 || m.int_value > kMaxChunkActions))
-    throw Error(what + ": " + m.key + " is an int in 1.." + std::to_string(kMaxChunkActions));
+  if (m.key == model::keys::kDriverConstrain && m.type != Type::Bool)
+    throw Error(what + ": " + model::keys::kDriverConstrain + " is a bool");
+  if ((m.key == model::keys::kDriverMinChunk || m.key == model::keys::kDriverMaxChunk) &&
+      (m.type != Type::Int || m.int_value < 1 || m.int_value > model::kMaxChunkActions))
+    throw Error(what + ": " + m.key + " is an int in 1.." +
+                std::to_string(model::kMaxChunkActions));
   return m;
 }
 
@@ -191,8 +192,8 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
   if (!o.fake && o.type >= GGML_TYPE_COUNT && o.policy != Policy::Custom)
     throw Error("quantize: --type or --fake is required");
   if (o.in_path == o.out_path) throw Error(o.out_path + ": output must differ from the input");
-  GgufFile in(o.in_path);
-  read_llm_config(in);  // an LLM file of a backbone, validated
+  model::GgufFile in(o.in_path);
+  model::read_llm_config(in);  // an LLM file of a backbone, validated
   ImportanceMatrix imatrix;
   if (!o.imatrix_path.empty()) imatrix = load_imatrix(o.imatrix_path);
   const int threads = o.threads > 0
@@ -200,7 +201,7 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
                           : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 
   struct Job {
-    const TensorInfo* info;
+    const model::TensorInfo* info;
     std::optional<Grid> grid;  // fake target
     ggml_type out = GGML_TYPE_COUNT;
   };
@@ -233,10 +234,10 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
 
   if (o.dry_run) {
     for (const auto& j : jobs) {
-      const TensorInfo& t = *j.info;
+      const model::TensorInfo& t = *j.info;
       int64_t nrows = 1;
       for (size_t i = 1; i < t.shape.size(); ++i) nrows *= t.shape[i];
-      auto& part = report.parts[tensor_part(t.name)];
+      auto& part = report.parts[model::tensor_part(t.name)];
       part.before += t.bytes;
       part.after += ggml_row_size(j.out, t.shape[0]) * static_cast<uint64_t>(nrows);
       if (j.grid || j.out != t.type) ++report.tensors_changed;
@@ -250,7 +251,7 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
     return report;
   }
 
-  GgufWriter writer(o.out_path);
+  model::GgufWriter writer(o.out_path);
   gguf_set_kv(writer.meta(), in.raw());
   gguf_remove_key(writer.meta(), "edgevln.synth.recipe");  // no longer the synth's file
   writer.set_string("edgevln.quant.policy", policy_name(o.policy));
@@ -266,9 +267,9 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
   size_t done = 0;
   std::vector<uint8_t> raw;
   for (const auto& j : jobs) {
-    const TensorInfo& t = *j.info;
+    const model::TensorInfo& t = *j.info;
     const bool changes = j.grid || j.out != t.type;
-    auto& part = report.parts[tensor_part(t.name)];
+    auto& part = report.parts[model::tensor_part(t.name)];
     part.before += t.bytes;
     writer.begin_tensor(t.name);
     const int64_t n_per_row = t.shape[0];
@@ -298,9 +299,11 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
       const size_t out_row = ggml_row_size(j.out, n_per_row);
       std::vector<uint8_t> out(static_cast<size_t>(n) * out_row);
       parallel_rows(n, threads, [&](int64_t a, int64_t m) {
-        auto rows = decode_rows(t.type, raw.data() + static_cast<size_t>(a) * in_row, m, n_per_row);
+        auto rows =
+            model::decode_rows(t.type, raw.data() + static_cast<size_t>(a) * in_row, m, n_per_row);
         if (j.grid) fake_quantize_rows(*j.grid, rows.data(), m, n_per_row, im);
-        const auto bytes = encode_rows(j.out, rows.data(), m, n_per_row, j.grid ? nullptr : im);
+        const auto bytes =
+            model::encode_rows(j.out, rows.data(), m, n_per_row, j.grid ? nullptr : im);
         std::copy(
             bytes.begin(), bytes.end(),
             out.begin() + static_cast<std::ptrdiff_t>(a) * static_cast<std::ptrdiff_t>(out_row));
@@ -321,7 +324,7 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
   writer.finish();
   report.file_before = std::filesystem::file_size(o.in_path);
   report.file_after = std::filesystem::file_size(o.out_path);
-  read_llm_config(GgufFile(o.out_path));
+  model::read_llm_config(model::GgufFile(o.out_path));
   return report;
 }
 

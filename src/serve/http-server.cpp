@@ -265,7 +265,7 @@ void Server::Impl::step_session(const httplib::Request& req, httplib::Response& 
   const StepResult step = session->driver->step(observation);
   metrics.count_step(step);
   sessions.touch(*session);
-  json reply = step_json(step);
+  json reply = driver::step_json(step);
   reply["session"] = id;
   if (!step.generated) reply["chunk"] = json::array();
   if (!reply.contains("stop_rank")) reply["stop_rank"] = nullptr;  // no head, or no model call

@@ -81,7 +81,8 @@ DepthImage decode_depth(const json& depth, int max_side) {
   const std::string format = string_field(depth, "format", where);
   const std::string bytes = decode_base64(string_field(depth, "data", where), "depth.data");
   if (format == "png16_mm")
-    return as_bad_request([&] { return decode_depth_png_mm(bytes, "depth.data", max_side); });
+    return as_bad_request(
+        [&] { return vision::decode_depth_png_mm(bytes, "depth.data", max_side); });
   if (format != "f32_m")
     throw bad_request("depth.format: expected 'png16_mm' or 'f32_m', got '" + format + "'");
   DepthImage out;
@@ -192,7 +193,8 @@ StreamVlnRequest decode_streamvln_request(const std::string& image, const std::s
     if (request.instruction->empty())
       throw bad_request("form field 'json': 'instruction' must not be empty");
   }
-  request.rgb = as_bad_request([&] { return decode_image(image, "file 'image'", max_image_side); });
+  request.rgb =
+      as_bad_request([&] { return vision::decode_image(image, "file 'image'", max_image_side); });
   for (size_t i = 0; i + 2 < request.rgb.rgb.size(); i += 3)
     std::swap(request.rgb.rgb[i], request.rgb.rgb[i + 2]);
   return request;
@@ -201,7 +203,8 @@ StreamVlnRequest decode_streamvln_request(const std::string& image, const std::s
 Observation decode_step_request(const json& body, int max_image_side) {
   Observation observation;
   const std::string rgb = decode_base64(string_field(body, "rgb", "step request"), "rgb");
-  observation.rgb = as_bad_request([&] { return decode_image(rgb, "rgb", max_image_side); });
+  observation.rgb =
+      as_bad_request([&] { return vision::decode_image(rgb, "rgb", max_image_side); });
   if (body.contains("depth") && !body["depth"].is_null()) {
     observation.depth = decode_depth(body["depth"], max_image_side);
     observation.has_depth = true;

@@ -113,7 +113,7 @@ int run_collect(const CollectOptions& o, Driver& driver, const LanguageModel& ll
   meta.run["camera"] = {{"width", run.camera.width},
                         {"height", run.camera.height},
                         {"hfov_deg", run.camera.hfov_deg}};
-  meta.run["driver"] = driver_options_json(driver.options());
+  meta.run["driver"] = driver::driver_options_json(driver.options());
   meta.run["expert_tolerance"] = o.expert.tolerance_turns;
   meta.run["expected"] = mine.size();
   CollectionWriter writer(run.out_dir, eval::shard_suffix(run.shard_index, run.shard_count), meta);

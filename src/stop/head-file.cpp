@@ -20,7 +20,7 @@ std::string key(const std::string& name) {
   return kPrefix + name;
 }
 
-int read_int(const GgufFile& f, const std::string& name) {
+int read_int(const model::GgufFile& f, const std::string& name) {
   const int64_t v = f.get_integer(key(name));
   if (v < -1 || v > (int64_t{1} << 30))
     throw Error(f.path() + ": " + key(name) + ": found " + std::to_string(v) +
@@ -28,7 +28,7 @@ int read_int(const GgufFile& f, const std::string& name) {
   return static_cast<int>(v);
 }
 
-std::vector<int> read_int_array(const GgufFile& f, const std::string& name) {
+std::vector<int> read_int_array(const model::GgufFile& f, const std::string& name) {
   const std::string k = key(name);
   const int64_t id = gguf_find_key(f.raw(), k.c_str());
   if (id < 0) throw Error(f.path() + ": missing key '" + k + "' (expected an array of int32)");
@@ -42,7 +42,7 @@ std::vector<int> read_int_array(const GgufFile& f, const std::string& name) {
 }  // namespace
 
 HeadFile read_head_file(const std::string& path) {
-  const GgufFile f(path);
+  const model::GgufFile f(path);
   if (f.get_string_or("general.architecture", "") != "edgevln-stop-head")
     throw Error(path + ": general.architecture: found '" +
                 f.get_string_or("general.architecture", "(none)") +
@@ -84,7 +84,7 @@ HeadFile read_head_file(const std::string& path) {
   validate_head_config(c, path);
 
   for (const ParameterSpec& spec : head_parameters(c)) {
-    const TensorInfo& info = f.require_tensor(spec.name, spec.shape, {GGML_TYPE_F32});
+    const model::TensorInfo& info = f.require_tensor(spec.name, spec.shape, {GGML_TYPE_F32});
     std::vector<float> data(static_cast<size_t>(spec.elements()));
     f.read_tensor_data(info, data.data());
     for (size_t i = 0; i < data.size(); ++i)
@@ -107,7 +107,7 @@ void write_head_file(const std::string& path, const HeadFile& head) {
   if (head.weights.tensors.size() != specs.size())
     throw Error(path + ": " + std::to_string(head.weights.tensors.size()) +
                 " weight tensors, expected " + std::to_string(specs.size()));
-  GgufWriter w(path);
+  model::GgufWriter w(path);
   gguf_context* meta = w.meta();
   w.set_string("general.architecture", "edgevln-stop-head");
   w.set_string("general.name", std::string("edgevln-stop-head-") + kind_name(c.kind));

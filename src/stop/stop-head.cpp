@@ -5,17 +5,17 @@
 
 #include "stop/head-network.h"
 
-namespace edgevln {
+namespace edgevln::stop {
 
 namespace {
 
 class FileStopHead final : public StopHead {
  public:
   explicit FileStopHead(const std::string& path)
-      : path_(path), network_(stop::read_head_file(path), path) {}
+      : path_(path), network_(read_head_file(path), path) {}
 
   const std::string& path() const override { return path_; }
-  std::string kind() const override { return stop::kind_name(config().kind); }
+  std::string kind() const override { return kind_name(config().kind); }
   int tap_layer() const override { return config().tap_layer; }
   int hidden_width() const override { return config().hidden_width; }
   int vision_width() const override { return config().vision_width; }
@@ -23,9 +23,8 @@ class FileStopHead final : public StopHead {
   const StopTrigger& trigger() const override { return config().trigger; }
 
   void check_backbone(const VisionEncoder& vision, const LanguageModel& llm) const override {
-    const stop::HeadConfig& c = config();
-    stop::check_head_fits(*this, path_, llm.embedding_dim(), llm.layer_count(),
-                          vision.tower_width());
+    const HeadConfig& c = config();
+    check_head_fits(*this, path_, llm.embedding_dim(), llm.layer_count(), vision.tower_width());
     const auto& taps = llm.tap_layers();
     if (c.reads_hidden() && std::find(taps.begin(), taps.end(), c.tap_layer) == taps.end())
       throw Error(path_ + ": edgevln.stop_head.tap_layer: found " + std::to_string(c.tap_layer) +
@@ -36,16 +35,20 @@ class FileStopHead final : public StopHead {
   std::unique_ptr<Episode> begin_episode() const override { return network_.begin_episode(); }
 
  private:
-  const stop::HeadConfig& config() const { return network_.config(); }
+  const HeadConfig& config() const { return network_.config(); }
 
   std::string path_;
-  stop::HeadNetwork network_;
+  HeadNetwork network_;
 };
 
 }  // namespace
 
+}  // namespace edgevln::stop
+
+namespace edgevln {
+
 std::unique_ptr<StopHead> StopHead::load(const std::string& path) {
-  return std::make_unique<FileStopHead>(path);
+  return std::make_unique<stop::FileStopHead>(path);
 }
 
 }  // namespace edgevln

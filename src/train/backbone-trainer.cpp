@@ -59,7 +59,7 @@ class GgmlBackboneTrainer final : public BackboneTrainer {
  public:
   GgmlBackboneTrainer(const std::string& init_gguf, const TrainerOptions& options);
 
-  const LlmConfig& config() const override { return weights_.config(); }
+  const model::LlmConfig& config() const override { return weights_.config(); }
   int64_t step() const override { return optimizer_.steps(); }
   int64_t epoch() const override { return counters_.epoch; }
   EpochStats train_epoch(const std::vector<TrainingSequence>& sequences,
@@ -85,7 +85,7 @@ class GgmlBackboneTrainer final : public BackboneTrainer {
   std::vector<size_t> epoch_order(size_t count) const;
 
   TrainerOptions options_;
-  GgufFile init_;
+  model::GgufFile init_;
   LlmWeights weights_;
   AdamW optimizer_;
   TrainingCounters counters_;

@@ -68,7 +68,7 @@ class BackboneTrainer {
                                                  const TrainerOptions& options);
   virtual ~BackboneTrainer() = default;
 
-  virtual const LlmConfig& config() const = 0;
+  virtual const model::LlmConfig& config() const = 0;
   virtual int64_t step() const = 0;
   virtual int64_t epoch() const = 0;  // epochs completed
 

@@ -23,7 +23,8 @@ constexpr const char* kLabels = "edgevln.checkpoint.epoch_labels";
 constexpr const char* kCorrect = "edgevln.checkpoint.epoch_correct";
 constexpr const char* kExtra = "edgevln.checkpoint.extra.";
 
-int64_t find_key(const GgufFile& file, const char* key, gguf_type type, const char* type_name) {
+int64_t find_key(const model::GgufFile& file, const char* key, gguf_type type,
+                 const char* type_name) {
   const int64_t id = gguf_find_key(file.raw(), key);
   if (id < 0) throw Error(file.path() + ": missing key '" + key + "' (a trainer checkpoint)");
   if (gguf_get_kv_type(file.raw(), id) != type)
@@ -31,11 +32,11 @@ int64_t find_key(const GgufFile& file, const char* key, gguf_type type, const ch
   return id;
 }
 
-uint64_t get_u64(const GgufFile& file, const char* key) {
+uint64_t get_u64(const model::GgufFile& file, const char* key) {
   return gguf_get_val_u64(file.raw(), find_key(file, key, GGUF_TYPE_UINT64, "a u64"));
 }
 
-int64_t get_i64(const GgufFile& file, const char* key) {
+int64_t get_i64(const model::GgufFile& file, const char* key) {
   return gguf_get_val_i64(file.raw(), find_key(file, key, GGUF_TYPE_INT64, "an i64"));
 }
 
@@ -43,7 +44,7 @@ int64_t get_i64(const GgufFile& file, const char* key) {
 
 void save_checkpoint(const std::string& path, const AdamW& optimizer, const TrainingCounters& c,
                      const std::string& kind, const CheckpointExtras& extras) {
-  GgufWriter writer(path);
+  model::GgufWriter writer(path);
   gguf_context* meta = writer.meta();
   writer.set_string(kKind, kind);
   for (const auto& [name, value] : extras) gguf_set_val_f64(meta, (kExtra + name).c_str(), value);
@@ -76,7 +77,7 @@ TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer, cons
                                  CheckpointExtras* extras) {
   if (optimizer.has_gradient())
     throw Error(path + ": cannot load a checkpoint with gradients pending");
-  GgufFile file(path);
+  model::GgufFile file(path);
   if (file.get_string_or(kKind, "") != kind)
     throw Error(path + ": key '" + kKind + "' is '" + file.get_string_or(kKind, "(none)") +
                 "', expected '" + kind + "' (a checkpoint of another trainer)");
@@ -98,7 +99,7 @@ TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer, cons
           gguf_get_val_f64(file.raw(), find_key(file, key.c_str(), GGUF_TYPE_FLOAT64, "an f64"));
     }
   // Check every tensor before changing anything: a bad file leaves the trainer as it was.
-  std::vector<const TensorInfo*> infos;
+  std::vector<const model::TensorInfo*> infos;
   for (const auto& p : optimizer.parameters()) {
     const std::vector<int64_t> shape(p.weight->ne, p.weight->ne + ggml_n_dims(p.weight));
     const std::string name = p.weight->name;

@@ -9,14 +9,15 @@
 
 namespace edgevln::train {
 
-F32Tensors::F32Tensors(const GgufFile& file, const std::function<bool(const std::string&)>& wanted,
+F32Tensors::F32Tensors(const model::GgufFile& file,
+                       const std::function<bool(const std::string&)>& wanted,
                        const std::string& what) {
-  std::vector<const TensorInfo*> stored;
+  std::vector<const model::TensorInfo*> stored;
   for (const auto& info : file.tensors())
     if (wanted(info.name)) stored.push_back(&info);
   ggml_init_params params = {ggml_tensor_overhead() * (stored.size() + 1), nullptr, true};
   ctx_ = ggml_init(params);
-  for (const TensorInfo* info : stored) {
+  for (const model::TensorInfo* info : stored) {
     ggml_tensor* t = ggml_new_tensor(ctx_, GGML_TYPE_F32, static_cast<int>(info->shape.size()),
                                      info->shape.data());
     ggml_set_name(t, info->name.c_str());
@@ -29,10 +30,11 @@ F32Tensors::F32Tensors(const GgufFile& file, const std::function<bool(const std:
   }
   std::vector<uint8_t> raw;
   for (size_t i = 0; i < stored.size(); ++i) {
-    const TensorInfo& info = *stored[i];
+    const model::TensorInfo& info = *stored[i];
     raw.resize(info.bytes);
     file.read_tensor_data(info, raw.data());
-    const auto rows = decode_rows(info.type, raw.data(), ggml_nrows(tensors_[i]), info.shape[0]);
+    const auto rows =
+        model::decode_rows(info.type, raw.data(), ggml_nrows(tensors_[i]), info.shape[0]);
     std::memcpy(tensors_[i]->data, rows.data(), rows.size() * sizeof(float));
   }
 }

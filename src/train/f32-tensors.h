@@ -16,7 +16,7 @@ namespace edgevln::train {
 class F32Tensors {
  public:
   // The tensors whose names `wanted` accepts, in the file's order; `what` names them in errors.
-  F32Tensors(const GgufFile& file, const std::function<bool(const std::string&)>& wanted,
+  F32Tensors(const model::GgufFile& file, const std::function<bool(const std::string&)>& wanted,
              const std::string& what);
   ~F32Tensors();
   F32Tensors(const F32Tensors&) = delete;

@@ -204,8 +204,8 @@ int run_imitation(const ImitationRunOptions& o) {
   auto vision = VisionEncoder::load(o.vision, runtime);
   auto init_llm = LanguageModel::load(o.init_llm, LanguageModel::Options{}, runtime);
   const std::string mismatch =
-      backbone_pair_mismatch(o.init_llm, static_cast<uint32_t>(init_llm->embedding_dim()), o.vision,
-                             static_cast<uint32_t>(vision->embedding_dim()));
+      model::backbone_pair_mismatch(o.init_llm, static_cast<uint32_t>(init_llm->embedding_dim()),
+                                    o.vision, static_cast<uint32_t>(vision->embedding_dim()));
   if (!mismatch.empty()) throw Error(mismatch);
   const DriverOptions driver_options = reference_driver_options();
   const WindowSequenceBuilder builder(*init_llm, driver_options, vision->tokens_per_frame());

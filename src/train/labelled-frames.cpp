@@ -15,7 +15,8 @@
 namespace edgevln::train {
 
 LabelledFrame render_labelled_frame(const sim::Scene& scene, const sim::AgentState& pose,
-                                    const sim::CameraConfig& camera, const VisionConfig& config) {
+                                    const sim::CameraConfig& camera,
+                                    const model::VisionConfig& config) {
   Image rgb;
   DepthImage depth;
   sim::SurfaceLabels labels;
@@ -25,8 +26,8 @@ LabelledFrame render_labelled_frame(const sim::Scene& scene, const sim::AgentSta
     throw Error(scene.scene_id + ": a pose outside every room, at (" +
                 std::to_string(pose.position[0]) + ", " + std::to_string(pose.position[2]) + ")");
   LabelledFrame frame;
-  frame.patches = cut_patches(preprocess_image(rgb, static_cast<int>(config.image_size),
-                                               config.image_mean, config.image_std),
+  frame.patches = cut_patches(vision::preprocess_image(rgb, static_cast<int>(config.image_size),
+                                                       config.image_mean, config.image_std),
                               config);
   frame.targets = frame_targets(
       labels, depth, static_cast<int>(scene.house.rooms[static_cast<size_t>(room)].type), config);
@@ -44,7 +45,7 @@ std::vector<std::shared_ptr<const sim::Scene>> episode_scenes(const std::string&
 
 LabelledFrame stream_frame(const std::vector<std::shared_ptr<const sim::Scene>>& scenes,
                            uint64_t seed, int64_t step, int index, const sim::CameraConfig& camera,
-                           const VisionConfig& config) {
+                           const model::VisionConfig& config) {
   const uint64_t frame_seed = sim::derive_seed(sim::derive_seed(seed, static_cast<uint64_t>(step)),
                                                static_cast<uint64_t>(index));
   const sim::Scene& scene = *scenes[frame_seed % scenes.size()];

@@ -19,7 +19,8 @@ struct LabelledFrame {
 };
 
 LabelledFrame render_labelled_frame(const sim::Scene& scene, const sim::AgentState& pose,
-                                    const sim::CameraConfig& camera, const VisionConfig& config);
+                                    const sim::CameraConfig& camera,
+                                    const model::VisionConfig& config);
 
 // The scenes of an episodes file, loaded once, in scene-id order; throws naming the file when it
 // has none.
@@ -29,6 +30,6 @@ std::vector<std::shared_ptr<const sim::Scene>> episode_scenes(const std::string&
 // drawn from a seed derived from the three.
 LabelledFrame stream_frame(const std::vector<std::shared_ptr<const sim::Scene>>& scenes,
                            uint64_t seed, int64_t step, int index, const sim::CameraConfig& camera,
-                           const VisionConfig& config);
+                           const model::VisionConfig& config);
 
 }  // namespace edgevln::train

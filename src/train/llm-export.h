@@ -20,7 +20,7 @@ struct ExportOptions {
   DriverOptions decoding = reference_driver_options();
 };
 
-void export_llm_gguf(const GgufFile& init, const LlmWeights& weights, const std::string& path,
-                     const ExportOptions& options, int64_t step);
+void export_llm_gguf(const model::GgufFile& init, const LlmWeights& weights,
+                     const std::string& path, const ExportOptions& options, int64_t step);
 
 }  // namespace edgevln::train

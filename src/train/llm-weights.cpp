@@ -4,8 +4,8 @@
 
 namespace edgevln::train {
 
-LlmWeights::LlmWeights(const GgufFile& file)
-    : config_(read_llm_config(file)),
+LlmWeights::LlmWeights(const model::GgufFile& file)
+    : config_(model::read_llm_config(file)),
       tensors_(
           file,
           [](const std::string& name) {
@@ -17,7 +17,7 @@ LlmWeights::LlmWeights(const GgufFile& file)
   output_norm_ = find("output_norm.weight");
   output_ = tensors_.find("output.weight");
   for (uint32_t l = 0; l < config_.n_layer; ++l) {
-    auto get = [&](const char* suffix) { return find(llm_layer_tensor(l, suffix)); };
+    auto get = [&](const char* suffix) { return find(model::llm_layer_tensor(l, suffix)); };
     layers_.push_back({get("attn_norm.weight"), get("attn_q.weight"), get("attn_q.bias"),
                        get("attn_k.weight"), get("attn_k.bias"), get("attn_v.weight"),
                        get("attn_v.bias"), get("attn_output.weight"), get("ffn_norm.weight"),

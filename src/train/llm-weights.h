@@ -19,9 +19,9 @@ struct LayerWeights {
 class LlmWeights {
  public:
   // Dequantizes whatever types the file holds (F16, BF16, quantized) to F32.
-  explicit LlmWeights(const GgufFile& file);
+  explicit LlmWeights(const model::GgufFile& file);
 
-  const LlmConfig& config() const { return config_; }
+  const model::LlmConfig& config() const { return config_; }
   bool tied_output() const { return output_ == nullptr; }
 
   ggml_tensor* token_embd() const { return token_embd_; }
@@ -33,7 +33,7 @@ class LlmWeights {
   ggml_tensor* find(const std::string& name) const;  // throws naming the tensor
 
  private:
-  LlmConfig config_;
+  model::LlmConfig config_;
   F32Tensors tensors_;
   ggml_tensor *token_embd_ = nullptr, *output_ = nullptr, *output_norm_ = nullptr;
   std::vector<LayerWeights> layers_;

@@ -74,7 +74,7 @@ Action RolloutRecorder::act(const Observation& observation) {
     record.call = result.generated;
     record.chunk = std::move(result.chunk);
   }
-  const bool memory_candidate = may_become_memory(step, step, schedule_);
+  const bool memory_candidate = driver::may_become_memory(step, step, schedule_);
   if (record.call || memory_candidate) record.embedding = vision_.encode(observation.rgb);
   if (memory_candidate && prune_.enabled && observation.has_depth && observation.has_pose) {
     record.cells = prune::compute_cell_voxels(observation, grid_, prune_);

@@ -82,7 +82,7 @@ class RolloutRecorder final : public eval::Agent {
   ExpertOptions expert_options_;
   sim::Rng takeover_draws_{0};  // this episode's takeover draws
   sim::Rng noise_draws_{0};     // and its noise's, a stream of its own
-  WindowSchedule schedule_;
+  driver::WindowSchedule schedule_;
   PruneOptions prune_;
   int grid_;
   std::unique_ptr<eval::Agent> expert_;

@@ -12,7 +12,7 @@ int target_column(int32_t token, const std::vector<int32_t>& candidates) {
   return it == candidates.end() ? -1 : static_cast<int>(it - candidates.begin());
 }
 
-void check_sequence(const TrainingSequence& s, const LlmConfig& config,
+void check_sequence(const TrainingSequence& s, const model::LlmConfig& config,
                     const std::vector<int32_t>& candidates, const std::string& where) {
   const auto n_vocab = static_cast<int64_t>(config.n_vocab);
   if (s.tokens.empty()) throw Error(where + ": no positions (tokens is empty)");

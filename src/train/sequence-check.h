@@ -12,7 +12,7 @@
 namespace edgevln::train {
 
 // `where` names the sequence ("training sequence 3"); `candidates` empty = whole vocabulary.
-void check_sequence(const TrainingSequence& sequence, const LlmConfig& config,
+void check_sequence(const TrainingSequence& sequence, const model::LlmConfig& config,
                     const std::vector<int32_t>& candidates, const std::string& where);
 
 // Index of `token` in `candidates`, or the token itself when the list is empty.

@@ -14,7 +14,8 @@ ggml_tensor* rms_norm(ggml_context* ctx, ggml_tensor* x, ggml_tensor* weight, fl
 }
 
 // llama.cpp's default RoPE for qwen2: NEOX over the whole head, no scaling, no YaRN.
-ggml_tensor* rope(ggml_context* ctx, ggml_tensor* x, ggml_tensor* positions, const LlmConfig& c) {
+ggml_tensor* rope(ggml_context* ctx, ggml_tensor* x, ggml_tensor* positions,
+                  const model::LlmConfig& c) {
   const int head_dim = static_cast<int>(c.n_embd / c.n_head);
   return ggml_rope_ext(ctx, x, positions, nullptr, head_dim, GGML_ROPE_TYPE_NEOX,
                        static_cast<int>(c.n_ctx_train), c.rope_theta, 1.0f, 0.0f, 1.0f, 0.0f, 0.0f);
@@ -23,7 +24,7 @@ ggml_tensor* rope(ggml_context* ctx, ggml_tensor* x, ggml_tensor* positions, con
 // build_attn_mha without flash attention: softmax(K^T Q * scale + mask), then V; K and V heads
 // are shared by n_head / n_head_kv query heads through mul_mat's broadcast (GQA).
 ggml_tensor* attention(ggml_context* ctx, const LayerWeights& w, ggml_tensor* x,
-                       const SequenceGraph& g, const LlmConfig& c, int n) {
+                       const SequenceGraph& g, const model::LlmConfig& c, int n) {
   const int64_t head_dim = c.n_embd / c.n_head;
   ggml_tensor* q = ggml_add(ctx, ggml_mul_mat(ctx, w.wq, x), w.bq);
   ggml_tensor* k = ggml_add(ctx, ggml_mul_mat(ctx, w.wk, x), w.bk);
@@ -59,7 +60,7 @@ ggml_tensor* new_input(ggml_context* ctx, ggml_type type, int64_t ne0, int64_t n
 }  // namespace
 
 SequenceGraph build_sequence_graph(const LlmWeights& weights, const GraphShape& shape) {
-  const LlmConfig& c = weights.config();
+  const model::LlmConfig& c = weights.config();
   const int n = shape.positions;
   SequenceGraph g;
   const GraphContext fresh = new_graph_context(kGraphNodes, shape.backward);

@@ -38,8 +38,8 @@ const char* kLayerTensors[] = {"attn_q.weight", "attn_q.bias", "attn_k.weight", 
 
 }  // namespace
 
-VisionWeights::VisionWeights(const GgufFile& file)
-    : config_(read_vision_config(file)),
+VisionWeights::VisionWeights(const model::GgufFile& file)
+    : config_(model::read_vision_config(file)),
       tensors_(
           file,
           [](const std::string& name) {
@@ -57,7 +57,8 @@ std::vector<ggml_tensor*> VisionWeights::tower() const {
   std::vector<ggml_tensor*> used = {find("v.patch_embd.weight"), find("v.patch_embd.bias"),
                                     find("v.position_embd.weight")};
   for (uint32_t l = 0; l < config_.feature_layer; ++l)
-    for (const char* suffix : kLayerTensors) used.push_back(find(vision_layer_tensor(l, suffix)));
+    for (const char* suffix : kLayerTensors)
+      used.push_back(find(model::vision_layer_tensor(l, suffix)));
   return used;
 }
 
@@ -102,7 +103,7 @@ LabelHeads::~LabelHeads() {
   ggml_free(ctx_);
 }
 
-std::vector<float> cut_patches(const std::vector<float>& planes, const VisionConfig& c) {
+std::vector<float> cut_patches(const std::vector<float>& planes, const model::VisionConfig& c) {
   const int size = static_cast<int>(c.image_size), p = static_cast<int>(c.patch_size);
   const int grid = static_cast<int>(c.patch_grid()), column = 3 * p * p;
   if (planes.size() != static_cast<size_t>(3) * size * size)
@@ -126,7 +127,7 @@ std::vector<float> cut_patches(const std::vector<float>& planes, const VisionCon
 
 VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& heads, int frames,
                                bool backward, const std::vector<ggml_tensor*>& trainable) {
-  const VisionConfig& c = weights.config();
+  const model::VisionConfig& c = weights.config();
   const GraphContext fresh = new_graph_context(kGraphNodes, backward);
   VisionGraph g;
   g.ctx = fresh.ctx;
@@ -151,7 +152,7 @@ VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& h
                ggml_reshape_2d(ctx, w("v.position_embd.weight"), width, patches));
   const float scale = 1.0f / std::sqrt(static_cast<float>(head_dim));
   for (uint32_t l = 0; l < c.feature_layer; ++l) {
-    auto lw = [&](const char* suffix) { return w(vision_layer_tensor(l, suffix)); };
+    auto lw = [&](const char* suffix) { return w(model::vision_layer_tensor(l, suffix)); };
     auto affine = [&](const char* name, ggml_tensor* in) {
       return ggml_add(ctx, ggml_mul_mat(ctx, lw((std::string(name) + ".weight").c_str()), in),
                       lw((std::string(name) + ".bias").c_str()));

@@ -19,9 +19,9 @@ namespace edgevln::train {
 // The trainable copy of a vision GGUF: every tensor as F32.
 class VisionWeights {
  public:
-  explicit VisionWeights(const GgufFile& file);
+  explicit VisionWeights(const model::GgufFile& file);
 
-  const VisionConfig& config() const { return config_; }
+  const model::VisionConfig& config() const { return config_; }
   const std::vector<ggml_tensor*>& tensors() const { return tensors_.all(); }  // file order
   ggml_tensor* find(const std::string& name) const;  // throws naming the tensor
   // The tensors the encoder runs: patch and position embeddings and the feature layers' blocks
@@ -30,7 +30,7 @@ class VisionWeights {
   std::vector<ggml_tensor*> projector() const;
 
  private:
-  VisionConfig config_;
+  model::VisionConfig config_;
   F32Tensors tensors_;
 };
 
@@ -56,7 +56,7 @@ class LabelHeads {
 // Cuts a preprocessed frame (3 planes of size x size, preprocess_image) into the patch
 // convolution's columns: [3 p p, grid^2] with column t = row * grid + col holding
 // (channel, kernel row, kernel column), the order of ggml_im2col and of the kernel's flattening.
-std::vector<float> cut_patches(const std::vector<float>& planes, const VisionConfig& config);
+std::vector<float> cut_patches(const std::vector<float>& planes, const model::VisionConfig& config);
 
 struct VisionGraph {
   ggml_context* ctx = nullptr;

@@ -47,7 +47,7 @@ const std::vector<LabelGroup>& label_groups() {
 
 std::vector<std::vector<float>> frame_targets(const sim::SurfaceLabels& labels,
                                               const DepthImage& depth, int standing_room_type,
-                                              const VisionConfig& config) {
+                                              const model::VisionConfig& config) {
   if (depth.width != labels.width || depth.height != labels.height)
     throw Error("vision labels: a " + std::to_string(depth.width) + "x" +
                 std::to_string(depth.height) + " depth image for " + std::to_string(labels.width) +
@@ -86,7 +86,7 @@ std::vector<std::vector<float>> frame_targets(const sim::SurfaceLabels& labels,
       pixels[patch] += 1.0f;
     }
   }
-  const std::vector<float> pooling = bilinear_pooling_weights(grid, pooled);
+  const std::vector<float> pooling = vision::bilinear_pooling_weights(grid, pooled);
   std::vector<std::vector<float>> targets(groups.size());
   for (int g = 0; g < 4; ++g) {
     const size_t n = groups[static_cast<size_t>(g)].classes.size();

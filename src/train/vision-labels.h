@@ -30,6 +30,6 @@ const std::vector<float>& depth_bin_edges();
 // patches' shares with the bilinear pooling weights.
 std::vector<std::vector<float>> frame_targets(const sim::SurfaceLabels& labels,
                                               const DepthImage& depth, int standing_room_type,
-                                              const VisionConfig& config);
+                                              const model::VisionConfig& config);
 
 }  // namespace edgevln::train

@@ -39,7 +39,7 @@ VisionComputer::VisionComputer(const std::string& vision_path, const std::string
     throw Error("--train '" + train + "': expected all, projector or heads");
   if (frames < 1) throw Error("--batch: expected at least 1 frame");
   {
-    GgufFile file(vision_path);
+    model::GgufFile file(vision_path);
     weights_ = std::make_unique<VisionWeights>(file);
   }
   heads_ = std::make_unique<LabelHeads>(label_groups(),
@@ -48,8 +48,8 @@ VisionComputer::VisionComputer(const std::string& vision_path, const std::string
   if (train != "heads")
     for (ggml_tensor* t : weights_->projector()) trainable_.push_back(t);
   for (ggml_tensor* t : heads_->tensors()) trainable_.push_back(t);
-  pooling_ = bilinear_pooling_weights(static_cast<int>(weights_->config().patch_grid()),
-                                      static_cast<int>(weights_->config().pooled_grid));
+  pooling_ = vision::bilinear_pooling_weights(static_cast<int>(weights_->config().patch_grid()),
+                                              static_cast<int>(weights_->config().pooled_grid));
   try {
     const std::string what = "the graphs of " + std::to_string(frames) + " frames";
     forward_ = build_vision_graph(*weights_, *heads_, frames, false, trainable_);
@@ -121,7 +121,7 @@ double VisionComputer::compute(const std::vector<const LabelledFrame*>& batch, A
 namespace {
 
 std::vector<LabelledFrame> held_out_frames(const VisionTrainOptions& o,
-                                           const VisionConfig& config) {
+                                           const model::VisionConfig& config) {
   std::vector<LabelledFrame> frames;
   const auto scenes = episode_scenes(o.val_path);
   for (size_t h = 0; h < scenes.size(); ++h)
@@ -188,16 +188,16 @@ json evaluation_json(const VisionEvaluation& e) {
 
 void export_vision(const std::string& init_path, const VisionWeights& weights,
                    const std::string& path, const std::string& provenance) {
-  GgufFile init(init_path);
-  GgufWriter writer(path);
+  model::GgufFile init(init_path);
+  model::GgufWriter writer(path);
   gguf_set_kv(writer.meta(), init.raw());
   gguf_remove_key(writer.meta(), "edgevln.synth.recipe");
   writer.set_string("edgevln.train.vision", provenance);
-  for (const TensorInfo& t : init.tensors()) writer.declare_tensor(t.name, t.type, t.shape);
+  for (const model::TensorInfo& t : init.tensors()) writer.declare_tensor(t.name, t.type, t.shape);
   writer.write_header();
-  for (const TensorInfo& t : init.tensors()) {
+  for (const model::TensorInfo& t : init.tensors()) {
     ggml_tensor* w = weights.find(t.name);
-    const auto bytes = encode_rows(t.type, f32_data(w), ggml_nrows(w), w->ne[0]);
+    const auto bytes = model::encode_rows(t.type, f32_data(w), ggml_nrows(w), w->ne[0]);
     writer.write_tensor(t.name, bytes.data(), bytes.size());
   }
   writer.finish();
@@ -231,7 +231,7 @@ VisionTrainReport train_vision(const VisionTrainOptions& o) {
                       {"seed", o.seed},
                       {"threads", o.threads}};
   eval::check_or_write_run_file(o.out_dir + "/train-run.json", setup);
-  const VisionConfig& config = computer.weights().config();
+  const model::VisionConfig& config = computer.weights().config();
   AdamW optimizer(computer.trainable(), o.optimizer);
   LearningRateSchedule schedule;
   schedule.shape = LearningRateSchedule::Shape::Cosine;

@@ -12,7 +12,7 @@
 
 namespace edgevln::train {
 
-ProjectorWhitening whiten_vision(const VisionWhiteningOptions& o) {
+vision::ProjectorWhitening whiten_vision(const VisionWhiteningOptions& o) {
   if (o.vision_path.empty() || o.episodes_path.empty() || o.out_path.empty())
     throw Error("whiten-vision: --vision, --episodes and --out are required");
   if (o.poses_per_house < 1) throw Error("whiten-vision: --poses-per-house must be >= 1");
@@ -39,7 +39,8 @@ ProjectorWhitening whiten_vision(const VisionWhiteningOptions& o) {
     if (o.progress) std::fprintf(stderr, "\rwhiten-vision: %zu/%zu houses", done, scenes.size());
   }
   if (o.progress) std::fprintf(stderr, "\n");
-  const ProjectorWhitening w = fit_projector_whitening(rows, vision->embedding_dim(), o.target_rms);
+  const vision::ProjectorWhitening w =
+      vision::fit_projector_whitening(rows, vision->embedding_dim(), o.target_rms);
   char description[256];
   std::snprintf(description, sizeof description,
                 "ZCA on %zu token rows of %d poses in each of %zu houses of %s (seed %llu, %dx%d): "
@@ -47,7 +48,7 @@ ProjectorWhitening whiten_vision(const VisionWhiteningOptions& o) {
                 rows.size() / static_cast<size_t>(vision->embedding_dim()), o.poses_per_house,
                 scenes.size(), o.episodes_path.c_str(), static_cast<unsigned long long>(o.seed),
                 o.camera.width, o.camera.height, w.directions, w.scale);
-  write_whitened_vision(o.vision_path, w, o.out_path, description);
+  vision::write_whitened_vision(o.vision_path, w, o.out_path, description);
   return w;
 }
 

@@ -24,6 +24,6 @@ struct VisionWhiteningOptions {
 };
 
 // Fits, writes out_path and returns the fit; throws Error naming the file or option at fault.
-ProjectorWhitening whiten_vision(const VisionWhiteningOptions& options);
+vision::ProjectorWhitening whiten_vision(const VisionWhiteningOptions& options);
 
 }  // namespace edgevln::train

@@ -64,7 +64,8 @@ void WindowSequenceBuilder::append_segments(TrainingSequence& seq,
 TrainingSequence WindowSequenceBuilder::frame_turn(std::vector<float> embedding,
                                                    Action action) const {
   TrainingSequence seq;
-  append_segments(seq, later_turn(std::move(embedding), false, streamvln_image_phrases()[0]));
+  append_segments(
+      seq, driver::later_turn(std::move(embedding), false, driver::streamvln_image_phrases()[0]));
   append_tokens(seq, decoder_.header());
   // Not a keyframe: --keyframe-weight weights what the action history in a window predicts
   // badly, and a lone frame has no history.
@@ -73,7 +74,7 @@ TrainingSequence WindowSequenceBuilder::frame_turn(std::vector<float> embedding,
 }
 
 std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode& episode) const {
-  const std::string phrase = streamvln_image_phrases()[0];
+  const std::string phrase = driver::streamvln_image_phrases()[0];
   const size_t dim = static_cast<size_t>(llm_.embedding_dim());
   const auto& steps = episode.steps;
   std::vector<TrainingSequence> windows;
@@ -93,7 +94,7 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
     if (!open) {
       std::vector<std::vector<float>> memory;
       if (t > 0) {
-        const auto memory_at = memory_steps(t, options_.memory_frames);
+        const auto memory_at = driver::memory_steps(t, options_.memory_frames);
         std::vector<std::vector<float>> blocks;
         std::vector<const prune::CellVoxels*> cells;
         for (int s : memory_at) {
@@ -107,11 +108,11 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
       windows.emplace_back();
       pending_end = false;
       previous_action = -1;
-      add_segments(window_first_turn(episode.instruction, t > 0, memory, embedding_at(episode, t),
-                                     false, phrase));
+      add_segments(driver::window_first_turn(episode.instruction, t > 0, memory,
+                                             embedding_at(episode, t), false, phrase));
       open = true;
     } else {
-      add_segments(later_turn(embedding_at(episode, t), false, phrase));
+      add_segments(driver::later_turn(embedding_at(episode, t), false, phrase));
     }
     TrainingSequence& seq = windows.back();
     append_tokens(seq, decoder_.header());

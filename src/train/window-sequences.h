@@ -38,7 +38,7 @@ class WindowSequenceBuilder {
 
   const LanguageModel& llm_;
   DriverOptions options_;
-  AnswerDecoder decoder_;
+  driver::AnswerDecoder decoder_;
   int grid_;
 };
 

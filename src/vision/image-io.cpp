@@ -8,7 +8,7 @@
 #include "stb_image.h"
 #include "stb_image_write.h"
 
-namespace edgevln {
+namespace edgevln::vision {
 
 namespace {
 void check_dimensions(int width, int height, int max_side, const std::string& what) {
@@ -82,4 +82,4 @@ std::string encode_png(const Image& image) {
   return out;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

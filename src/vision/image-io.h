@@ -5,7 +5,7 @@
 
 #include <string>
 
-namespace edgevln {
+namespace edgevln::vision {
 
 // The largest side any image may have; callers may ask for less (checked before decoding).
 constexpr int kMaxImageSide = 16384;
@@ -18,4 +18,4 @@ DepthImage decode_depth_png_mm(const std::string& bytes, const std::string& what
                                int max_side = kMaxImageSide);
 std::string encode_png(const Image& image);
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <vector>
 
-namespace edgevln {
+namespace edgevln::vision {
 
 namespace {
 
@@ -128,4 +128,4 @@ Image resize_bicubic_pil(const Image& image, int width, int height) {
   return result;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

@@ -4,8 +4,8 @@
 
 #include <edgevln/edgevln.h>
 
-namespace edgevln {
+namespace edgevln::vision {
 
 Image resize_bicubic_pil(const Image& image, int width, int height);
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

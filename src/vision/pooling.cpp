@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-namespace edgevln {
+namespace edgevln::vision {
 
 namespace {
 
@@ -59,4 +59,4 @@ std::vector<float> pool_tokens(const std::vector<float>& tokens, int grid, int o
   return pooled;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

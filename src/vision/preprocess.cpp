@@ -2,7 +2,7 @@
 
 #include "vision/image-resize.h"
 
-namespace edgevln {
+namespace edgevln::vision {
 
 std::vector<float> preprocess_image(const Image& image, int size, const std::vector<float>& mean,
                                     const std::vector<float>& stddev) {
@@ -20,4 +20,4 @@ std::vector<float> preprocess_image(const Image& image, int size, const std::vec
   return out;
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

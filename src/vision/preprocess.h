@@ -6,10 +6,10 @@
 
 #include <vector>
 
-namespace edgevln {
+namespace edgevln::vision {
 
 // Returns 3 planes of size*size floats (R, G, B), each row-major.
 std::vector<float> preprocess_image(const Image& image, int size, const std::vector<float>& mean,
                                     const std::vector<float>& stddev);
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

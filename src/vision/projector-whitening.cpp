@@ -11,7 +11,7 @@
 #include "model/gguf-writer.h"
 #include "model/tensor-encode.h"
 
-namespace edgevln {
+namespace edgevln::vision {
 namespace {
 
 // Eigenvalues and eigenvectors of a symmetric n x n matrix (row-major, destroyed) by cyclic
@@ -127,18 +127,18 @@ std::vector<float> apply_projector_whitening(const ProjectorWhitening& w,
 
 void write_whitened_vision(const std::string& in_path, const ProjectorWhitening& w,
                            const std::string& out_path, const std::string& description) {
-  const GgufFile in(in_path);
-  const VisionConfig config = read_vision_config(in);
+  const model::GgufFile in(in_path);
+  const model::VisionConfig config = model::read_vision_config(in);
   const int64_t hidden = config.projector_hidden, d = config.projection_dim;
   if (w.dim != d)
     throw Error(in_path + ": projection size " + std::to_string(d) + ", but the whitening is " +
                 std::to_string(w.dim));
-  const TensorInfo& weight_info = in.require_tensor("mm.2.weight", {hidden, d});
-  const TensorInfo& bias_info = in.require_tensor("mm.2.bias", {d});
-  auto read_f32 = [&](const TensorInfo& t, int64_t nrows, int64_t per_row) {
+  const model::TensorInfo& weight_info = in.require_tensor("mm.2.weight", {hidden, d});
+  const model::TensorInfo& bias_info = in.require_tensor("mm.2.bias", {d});
+  auto read_f32 = [&](const model::TensorInfo& t, int64_t nrows, int64_t per_row) {
     std::vector<uint8_t> raw(t.bytes);
     in.read_tensor_data(t, raw.data());
-    return decode_rows(t.type, raw.data(), nrows, per_row);
+    return model::decode_rows(t.type, raw.data(), nrows, per_row);
   };
   const std::vector<float> weight = read_f32(weight_info, d, hidden);
   const std::vector<float> bias = read_f32(bias_info, 1, d);
@@ -156,22 +156,23 @@ void write_whitened_vision(const std::string& in_path, const ProjectorWhitening&
     }
   }
 
-  GgufWriter writer(out_path);
+  model::GgufWriter writer(out_path);
   gguf_set_kv(writer.meta(), in.raw());
   gguf_remove_key(writer.meta(), "edgevln.synth.recipe");  // no longer the synth's file
   writer.set_string("edgevln.vision.whitening", description);
-  auto written_type = [](const TensorInfo& t) {
+  auto written_type = [](const model::TensorInfo& t) {
     return t.name == "mm.2.weight" || t.name == "mm.2.bias" ? GGML_TYPE_F32 : t.type;
   };
-  for (const TensorInfo& t : in.tensors()) writer.declare_tensor(t.name, written_type(t), t.shape);
+  for (const model::TensorInfo& t : in.tensors())
+    writer.declare_tensor(t.name, written_type(t), t.shape);
   writer.write_header();
   std::vector<uint8_t> raw;
-  for (const TensorInfo& t : in.tensors()) {
+  for (const model::TensorInfo& t : in.tensors()) {
     if (t.name == "mm.2.weight") {
-      const auto bytes = encode_rows(GGML_TYPE_F32, new_weight.data(), d, hidden);
+      const auto bytes = model::encode_rows(GGML_TYPE_F32, new_weight.data(), d, hidden);
       writer.write_tensor(t.name, bytes.data(), bytes.size());
     } else if (t.name == "mm.2.bias") {
-      const auto bytes = encode_rows(GGML_TYPE_F32, new_bias.data(), 1, d);
+      const auto bytes = model::encode_rows(GGML_TYPE_F32, new_bias.data(), 1, d);
       writer.write_tensor(t.name, bytes.data(), bytes.size());
     } else {
       raw.resize(t.bytes);
@@ -182,4 +183,4 @@ void write_whitened_vision(const std::string& in_path, const ProjectorWhitening&
   writer.finish();
 }
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-namespace edgevln {
+namespace edgevln::vision {
 
 struct ProjectorWhitening {
   int dim = 0;
@@ -42,4 +42,4 @@ std::vector<float> apply_projector_whitening(const ProjectorWhitening& whitening
 void write_whitened_vision(const std::string& in_path, const ProjectorWhitening& whitening,
                            const std::string& out_path, const std::string& description);
 
-}  // namespace edgevln
+}  // namespace edgevln::vision

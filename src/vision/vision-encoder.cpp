@@ -15,7 +15,7 @@
 #include "vision/pooling.h"
 #include "vision/preprocess.h"
 
-namespace edgevln {
+namespace edgevln::vision {
 
 namespace {
 
@@ -37,13 +37,13 @@ class GgmlVisionEncoder final : public VisionEncoder {
                             std::vector<float>* tower_mean) override;
 
  private:
-  void load_weights(const GgufFile& file);
+  void load_weights(const model::GgufFile& file);
   void release();
   void build_graph();
   ggml_tensor* gelu(ggml_context* ctx, ggml_tensor* x, const std::string& form) const;
   ggml_tensor* layer_norm(ggml_context* ctx, ggml_tensor* x, ggml_tensor* w, ggml_tensor* b) const;
 
-  VisionConfig config_;
+  model::VisionConfig config_;
   int threads_ = 1;
   ggml_backend_t backend_ = nullptr;
   ggml_context* weights_ctx_ = nullptr;
@@ -62,8 +62,8 @@ class GgmlVisionEncoder final : public VisionEncoder {
 };
 
 GgmlVisionEncoder::GgmlVisionEncoder(const std::string& path, const RuntimeOptions& options) {
-  GgufFile file(path);
-  config_ = read_vision_config(file);
+  model::GgufFile file(path);
+  config_ = model::read_vision_config(file);
   threads_ =
       options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
   if (options.vision_gpu)
@@ -103,13 +103,13 @@ ggml_tensor* f32(ggml_context* ctx, ggml_tensor* t) {
   return t->type == GGML_TYPE_F32 ? t : ggml_cast(ctx, t, GGML_TYPE_F32);
 }
 
-void GgmlVisionEncoder::load_weights(const GgufFile& file) {
+void GgmlVisionEncoder::load_weights(const model::GgufFile& file) {
   const size_t count = 8 + 16 * static_cast<size_t>(config_.feature_layer);
   ggml_init_params params = {ggml_tensor_overhead() * count, nullptr, true};
   weights_ctx_ = ggml_init(params);
-  std::vector<std::pair<ggml_tensor*, const TensorInfo*>> from_file;
+  std::vector<std::pair<ggml_tensor*, const model::TensorInfo*>> from_file;
   auto take = [&](const std::string& name) {
-    const TensorInfo* info = file.find_tensor(name);
+    const model::TensorInfo* info = file.find_tensor(name);
     if (!info) throw Error(file.path() + ": missing tensor '" + name + "'");
     int64_t ne[GGML_MAX_DIMS] = {1, 1, 1, 1};
     for (size_t i = 0; i < info->shape.size(); ++i) ne[i] = info->shape[i];
@@ -122,7 +122,7 @@ void GgmlVisionEncoder::load_weights(const GgufFile& file) {
   patch_b_ = take("v.patch_embd.bias");
   position_ = take("v.position_embd.weight");
   for (uint32_t l = 0; l < config_.feature_layer; ++l) {
-    auto name = [&](const char* suffix) { return vision_layer_tensor(l, suffix); };
+    auto name = [&](const char* suffix) { return model::vision_layer_tensor(l, suffix); };
     layers_.push_back(
         {take(name("attn_q.weight")), take(name("attn_q.bias")), take(name("attn_k.weight")),
          take(name("attn_k.bias")), take(name("attn_v.weight")), take(name("attn_v.bias")),
@@ -252,9 +252,13 @@ std::vector<float> GgmlVisionEncoder::encode(const Image& image, VisionTiming* t
 
 }  // namespace
 
+}  // namespace edgevln::vision
+
+namespace edgevln {
+
 std::unique_ptr<VisionEncoder> VisionEncoder::load(const std::string& path,
                                                    const RuntimeOptions& options) {
-  return std::make_unique<GgmlVisionEncoder>(path, options);
+  return std::make_unique<vision::GgmlVisionEncoder>(path, options);
 }
 
 }  // namespace edgevln

@@ -188,7 +188,7 @@ TEST(Cli, WhitenVisionWritesALoadableTower) {
   EXPECT_NE(r.output.find("whitened over"), std::string::npos) << r.output;
   r = run("inspect " + files.llm_path + " " + dir + "/vision.gguf");
   EXPECT_EQ(r.status, 0) << r.output;
-  const edgevln::GgufFile whitened(dir + "/vision.gguf");
+  const edgevln::model::GgufFile whitened(dir + "/vision.gguf");
   EXPECT_NE(whitened.get_string("edgevln.vision.whitening").find("6 poses in each of"),
             std::string::npos);
   EXPECT_EQ(whitened.find_tensor("mm.2.weight")->type, GGML_TYPE_F32);

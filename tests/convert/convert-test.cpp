@@ -21,7 +21,7 @@ namespace {
 
 const std::vector<std::string>& base_vocab() {
   static const std::vector<std::string> tokens = [] {
-    GgufFile vocab(default_vocab_path());
+    model::GgufFile vocab(model::default_vocab_path());
     gguf_context* g = vocab.raw();
     const int64_t id = gguf_find_key(g, "tokenizer.ggml.tokens");
     const int64_t types = gguf_find_key(g, "tokenizer.ggml.token_type");
@@ -57,14 +57,14 @@ std::string error_of(const std::string& dir) {
   return "(no error)";
 }
 
-std::vector<float> tensor_f32(const GgufFile& f, const std::string& name) {
-  const TensorInfo* t = f.find_tensor(name);
+std::vector<float> tensor_f32(const model::GgufFile& f, const std::string& name) {
+  const model::TensorInfo* t = f.find_tensor(name);
   EXPECT_NE(t, nullptr) << name;
   std::vector<uint8_t> raw(t->bytes);
   f.read_tensor_data(*t, raw.data());
   int64_t rows = 1;
   for (size_t i = 1; i < t->shape.size(); ++i) rows *= t->shape[i];
-  return decode_rows(t->type, raw.data(), rows, t->shape[0]);
+  return model::decode_rows(t->type, raw.data(), rows, t->shape[0]);
 }
 
 }  // namespace
@@ -84,9 +84,9 @@ TEST(Convert, WritesTheBackbonePairFromAShardedBf16Checkpoint) {
                      {151646, "<image>"}, {151647, "<memory>"}};
   const auto dir = write_fixture("full", fx);
   const auto result = run(dir);
-  GgufFile llm(result.llm_path), vision(result.vision_path);
-  const auto lc = read_llm_config(llm);
-  const auto vc = read_vision_config(vision);
+  model::GgufFile llm(result.llm_path), vision(result.vision_path);
+  const auto lc = model::read_llm_config(llm);
+  const auto vc = model::read_vision_config(vision);
   EXPECT_EQ(lc.n_vocab, fx.vocab);  // padded beyond the tokenizer
   EXPECT_EQ(lc.n_layer, fx.layers);
   EXPECT_EQ(lc.rope_theta, 1e6f);
@@ -127,7 +127,7 @@ TEST(Convert, PrecisionChoiceAppliesToMatricesOnly) {
   const auto dir = write_fixture("types", test::HfFixture{});
   for (ggml_type type : {GGML_TYPE_F16, GGML_TYPE_BF16}) {
     const auto result = run(dir, type);
-    GgufFile llm(result.llm_path), vision(result.vision_path);
+    model::GgufFile llm(result.llm_path), vision(result.vision_path);
     EXPECT_EQ(llm.find_tensor("blk.0.ffn_up.weight")->type, type);
     EXPECT_EQ(llm.find_tensor("token_embd.weight")->type, type);
     EXPECT_EQ(llm.find_tensor("blk.0.attn_norm.weight")->type, GGML_TYPE_F32);
@@ -158,10 +158,10 @@ TEST(Convert, AbsentOptionalPiecesUseDefaults) {
   fx.tied = true;
   const auto dir = write_fixture("optional", fx);
   const auto result = run(dir);
-  GgufFile llm(result.llm_path), vision(result.vision_path);
+  model::GgufFile llm(result.llm_path), vision(result.vision_path);
   EXPECT_FLOAT_EQ(llm.get_f32(convert::keys::kRepetitionPenalty), 1.0f);
   EXPECT_FALSE(llm.has_key(convert::keys::kTopP));
-  EXPECT_EQ(read_vision_config(vision).n_layer_stored, 2u);
+  EXPECT_EQ(model::read_vision_config(vision).n_layer_stored, 2u);
   EXPECT_EQ(tensor_f32(llm, "output.weight"), tensor_f32(llm, "token_embd.weight"));
   EXPECT_FALSE(result.warnings.empty());
 }

@@ -8,7 +8,7 @@
 #include "driver/memory-schedule.h"
 #include "test-support.h"
 
-using namespace edgevln;
+namespace edgevln::driver {
 
 namespace {
 
@@ -255,3 +255,5 @@ TEST(Driver, DeterministicAndRejectsBadObservations) {
   broken.rgb.rgb.resize(10);
   EXPECT_THROW(driver->step(broken), Error);
 }
+
+}  // namespace edgevln::driver

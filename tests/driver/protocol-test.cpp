@@ -3,7 +3,7 @@
 #include "driver/action-parser.h"
 #include "driver/streamvln-prompt.h"
 
-using namespace edgevln;
+namespace edgevln::driver {
 
 TEST(ActionParser, StreamVlnRule) {
   using A = Action;
@@ -49,3 +49,5 @@ TEST(StreamVlnPrompt, FirstTurnWithMemoryAndLaterTurn) {
             "<|im_start|>user\nthere is <4>.<|im_end|>\n<|im_start|>assistant\n<|im_end|>\n");
   EXPECT_EQ(streamvln_image_phrases().size(), 7u);
 }
+
+}  // namespace edgevln::driver

@@ -31,7 +31,7 @@ std::vector<float> frame_rows(int rows, float phase) {
 
 TEST(LanguageModel, TokenizerHoldsStreamVlnActionTokens) {
   auto llm = tiny_llm();
-  for (const auto& token : streamvln_action_tokens()) {
+  for (const auto& token : model::streamvln_action_tokens()) {
     const auto ids = llm->tokenize(token.text);
     ASSERT_EQ(ids.size(), 1u) << token.text;
     EXPECT_EQ(ids[0], token.id) << token.text;
@@ -42,7 +42,7 @@ TEST(LanguageModel, TokenizerHoldsStreamVlnActionTokens) {
 
 TEST(LanguageModel, GreedyGenerationIsDeterministicAndTruncationRestoresState) {
   auto llm = tiny_llm();
-  const auto prompt = first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
+  const auto prompt = driver::first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
   llm->append(prompt);
   const int after_prompt = llm->position();
   const auto logits = llm->logits();
@@ -69,14 +69,14 @@ TEST(LanguageModel, GreedyGenerationIsDeterministicAndTruncationRestoresState) {
 // nothing had happened in between (edgevln serve parks sessions this way).
 TEST(LanguageModel, SavedContextRestoresExactly) {
   auto llm = tiny_llm();
-  llm->append(first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false));
+  llm->append(driver::first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false));
   const int position = llm->position();
   const auto saved = llm->save_context();
   const auto expected = llm->generate(6, {151645}).tokens;
   const auto expected_logits = llm->logits();
 
   llm->truncate(0);
-  llm->append(first_turn("Leave the house.", {}, frame_rows(16, 0.7f), false));
+  llm->append(driver::first_turn("Leave the house.", {}, frame_rows(16, 0.7f), false));
   llm->restore_context(saved);
   EXPECT_EQ(llm->position(), position);
   EXPECT_THROW(llm->greedy_token(), Error) << "logits are not part of the context";
@@ -96,7 +96,7 @@ TEST(LanguageModel, SavedContextRestoresExactly) {
 TEST(LanguageModel, TapReturnsTheMarkedRowsFromTheSameForwardPass) {
   auto llm = tiny_llm(/*tap_layer=*/3);
   auto prompt =
-      first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.3f), true);
+      driver::first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.3f), true);
   const auto prefill = llm->append(prompt);
   EXPECT_EQ(prefill.tapped_rows, 16);
   ASSERT_EQ(prefill.tapped.size(), 1u);
@@ -105,7 +105,8 @@ TEST(LanguageModel, TapReturnsTheMarkedRowsFromTheSameForwardPass) {
   llm->truncate(0);
   EXPECT_EQ(llm->append(prompt).tapped, prefill.tapped);
   llm->truncate(0);
-  auto other = first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.9f), true);
+  auto other =
+      driver::first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.9f), true);
   EXPECT_NE(llm->append(other).tapped, prefill.tapped);
 }
 
@@ -118,7 +119,7 @@ TEST(LanguageModel, SeveralTapLayersAreTheSingleTapsRows) {
   auto both = LanguageModel::load(files.llm_path, options);
   EXPECT_EQ(both->tap_layers(), (std::vector<int>{3, 1}));
   auto prompt =
-      first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.3f), true);
+      driver::first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.3f), true);
   const auto prefill = both->append(prompt);
   ASSERT_EQ(prefill.tapped.size(), 2u);
   EXPECT_NE(prefill.tapped[0], prefill.tapped[1]);
@@ -136,8 +137,8 @@ TEST(LanguageModel, EmbedTokensReturnsTheTokenEmbeddingRows) {
   const std::vector<int32_t> tokens = {0, 76286, 151645, 9707};
   const auto rows = llm->embed_tokens(tokens);
   ASSERT_EQ(rows.size(), tokens.size() * 256u);
-  const GgufFile file(files.llm_path);
-  const TensorInfo* table = file.find_tensor("token_embd.weight");
+  const model::GgufFile file(files.llm_path);
+  const model::TensorInfo* table = file.find_tensor("token_embd.weight");
   ASSERT_NE(table, nullptr);
   std::vector<uint16_t> row(256);
   for (size_t i = 0; i < tokens.size(); ++i) {
@@ -154,9 +155,10 @@ TEST(LanguageModel, EmbedTokensReturnsTheTokenEmbeddingRows) {
 // the synthetic weights must keep every activation finite that far.
 TEST(LanguageModel, ActivationsStayFiniteOverAFullWindow) {
   auto llm = tiny_llm(/*tap_layer=*/2, /*context=*/2560);
-  std::vector<Segment> prompt = first_turn("Go to the kitchen.", {}, frame_rows(16, 0.1f), false);
+  std::vector<Segment> prompt =
+      driver::first_turn("Go to the kitchen.", {}, frame_rows(16, 0.1f), false);
   for (int turn = 0; turn < 64; ++turn) {
-    auto later = later_turn(frame_rows(16, 0.01f * static_cast<float>(turn)), turn == 63);
+    auto later = driver::later_turn(frame_rows(16, 0.01f * static_cast<float>(turn)), turn == 63);
     prompt.insert(prompt.end(), later.begin(), later.end());
   }
   const auto prefill = llm->append(prompt);
@@ -169,7 +171,7 @@ TEST(LanguageModel, ActivationsStayFiniteOverAFullWindow) {
 // a middle window must hold what the full one holds there.
 TEST(LanguageModel, KeptLogitRowsAreThoseOfTheirPositions) {
   auto llm = tiny_llm();
-  const auto prompt = first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
+  const auto prompt = driver::first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
   const std::vector<int32_t> draft = {151644, 77091, 198, 76286, 71858, 151645};
   auto with_draft = prompt;
   with_draft.push_back(Segment::from_tokens(draft));
@@ -210,7 +212,7 @@ TEST(LanguageModel, BadRequestsAreErrors) {
 // and Q8_0) and for one (the plain kernels), and lifting the restriction restores the full
 // rows, whether or not llama.cpp repacks the head.
 TEST(LanguageModel, RestrictedLogitsAreTheFullHeadsValues) {
-  const auto prompt = first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
+  const auto prompt = driver::first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
   const std::vector<int32_t> draft = {151644, 77091, 198, 76286, 71858, 151645};
   auto with_draft = prompt;
   with_draft.push_back(Segment::from_tokens(draft));

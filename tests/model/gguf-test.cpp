@@ -15,7 +15,7 @@
 #include "model/tokenizer-copy.h"
 #include "test-support.h"
 
-using namespace edgevln;
+namespace edgevln::model {
 
 namespace {
 
@@ -342,3 +342,5 @@ TEST(Backbone, SynthInitSpreadsAreTheRequestedOnes) {
   EXPECT_NEAR(spread(0.02f, 0.5f, true), 0.5, 0.05);
   EXPECT_NEAR(spread(0.02f, 0.05f, true), 0.05, 0.005);
 }
+
+}  // namespace edgevln::model

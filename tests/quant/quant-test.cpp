@@ -33,7 +33,7 @@ float f16_ulp(float x) {
   return std::fabs(x) * 0x1.0p-11f + 0x1.0p-24f;
 }
 
-std::vector<uint8_t> bytes_of(const GgufFile& f, const std::string& name) {
+std::vector<uint8_t> bytes_of(const model::GgufFile& f, const std::string& name) {
   const auto* t = f.find_tensor(name);
   std::vector<uint8_t> raw(t->bytes);
   f.read_tensor_data(*t, raw.data());
@@ -41,7 +41,7 @@ std::vector<uint8_t> bytes_of(const GgufFile& f, const std::string& name) {
 }
 
 bool is_ffn(const std::string& name) {
-  return tensor_part(name) == "llm.ffn";
+  return model::tensor_part(name) == "llm.ffn";
 }
 
 // A small qwen2 LLM file (2 layers, width 256, FFN 512, a 256-token stand-in vocabulary): the
@@ -49,7 +49,7 @@ bool is_ffn(const std::string& name) {
 const std::string& mini_llm() {
   static const std::string path = [] {
     const std::string p = test::scratch_dir("quant") + "/mini-llm.gguf";
-    GgufWriter w(p);
+    model::GgufWriter w(p);
     std::vector<std::string> names(256);
     std::vector<const char*> tokens;
     for (size_t i = 0; i < names.size(); ++i) names[i] = "t" + std::to_string(i);
@@ -58,12 +58,12 @@ const std::string& mini_llm() {
     gguf_set_arr_str(w.meta(), "tokenizer.ggml.tokens", tokens.data(), tokens.size());
     gguf_set_arr_data(w.meta(), "tokenizer.ggml.token_type", GGUF_TYPE_INT32, types.data(),
                       types.size());
-    write_llm_config(w, {2, 256, 512, 4, 2, 256, 4096, 1e-6f, 1e6f});
+    model::write_llm_config(w, {2, 256, 512, 4, 2, 256, 4096, 1e-6f, 1e6f});
     w.set_string("edgevln.synth.recipe", "mini");
     std::vector<std::pair<std::string, std::vector<int64_t>>> plan = {
         {"token_embd.weight", {256, 256}}};
     for (uint32_t l = 0; l < 2; ++l) {
-      auto n = [&](const char* s) { return llm_layer_tensor(l, s); };
+      auto n = [&](const char* s) { return model::llm_layer_tensor(l, s); };
       plan.insert(plan.end(), {{n("attn_norm.weight"), {256}},
                                {n("attn_q.weight"), {256, 256}},
                                {n("attn_q.bias"), {256}},
@@ -86,8 +86,8 @@ const std::string& mini_llm() {
     for (const auto& [name, shape] : plan) {
       const int64_t rows = shape.size() == 1 ? 1 : shape[1];
       const auto v = random_rows(rows, shape[0], seed++);
-      const auto bytes =
-          encode_rows(shape.size() == 1 ? GGML_TYPE_F32 : GGML_TYPE_F16, v.data(), rows, shape[0]);
+      const auto bytes = model::encode_rows(shape.size() == 1 ? GGML_TYPE_F32 : GGML_TYPE_F16,
+                                            v.data(), rows, shape[0]);
       w.write_tensor(name, bytes.data(), bytes.size());
     }
     w.finish();
@@ -148,8 +148,9 @@ TEST(Grids, RoundTripErrorIsBoundedByHalfAStep) {
     double num = 0, den = 0;
     for (size_t i = 0; i < x.size(); ++i) num += (y[i] - x[i]) * (y[i] - x[i]), den += x[i] * x[i];
     EXPECT_LT(std::sqrt(num / den), limit) << name;
-    const ggml_type type = parse_ggml_type(name, "test");
-    const auto direct = decode_rows(type, encode_rows(type, x.data(), nrows, n).data(), nrows, n);
+    const ggml_type type = model::parse_ggml_type(name, "test");
+    const auto direct =
+        model::decode_rows(type, model::encode_rows(type, x.data(), nrows, n).data(), nrows, n);
     for (size_t i = 0; i < x.size(); ++i)
       ASSERT_EQ(y[i], ggml_fp16_to_fp32(ggml_fp32_to_fp16(direct[i]))) << name;
   }
@@ -172,7 +173,7 @@ TEST(Quantize, FfnPolicyLeavesEveryOtherTensorByteIdentical) {
   QuantizeOptions o;
   o.type = GGML_TYPE_Q4_0;
   const auto path = quantized("q4_0", o);
-  GgufFile in(mini_llm()), out(path);
+  model::GgufFile in(mini_llm()), out(path);
   ASSERT_EQ(in.tensors().size(), out.tensors().size());
   size_t ffn = 0;
   for (const auto& t : in.tensors()) {
@@ -200,8 +201,8 @@ TEST(Quantize, OverrideKvSetsKeysAndRefusesBadText) {
         "edgevln.driver.max_chunk_actions=int:4", "test.negative=int:-3", "test.scale=float:0.5",
         "general.name=str:renamed: a=b", "edgevln.quant.policy=str:mine"})
     o.metadata.push_back(parse_metadata_override(text));
-  GgufFile out(quantized("override-kv", o));
-  const TrainedDecoding d = read_trained_decoding(out);
+  model::GgufFile out(quantized("override-kv", o));
+  const model::TrainedDecoding d = model::read_trained_decoding(out);
   EXPECT_EQ(d.constrain_to_actions, true);
   EXPECT_EQ(d.min_chunk_actions, 4);
   EXPECT_EQ(d.max_chunk_actions, 4);
@@ -209,7 +210,7 @@ TEST(Quantize, OverrideKvSetsKeysAndRefusesBadText) {
   EXPECT_EQ(out.get_f32("test.scale"), 0.5f);
   EXPECT_EQ(out.get_string("general.name"), "renamed: a=b");  // the value may hold = and :
   EXPECT_EQ(out.get_string("edgevln.quant.policy"), "mine");  // set last: it replaces
-  EXPECT_EQ(GgufFile(mini_llm()).tensors().size(), out.tensors().size());
+  EXPECT_EQ(model::GgufFile(mini_llm()).tensors().size(), out.tensors().size());
 
   for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
            {"key", "expected KEY=TYPE:VALUE"},
@@ -257,7 +258,7 @@ TEST(Quantize, PoliciesAndOverridesChooseTheTensors) {
   o.policy = Policy::Custom;
   EXPECT_FALSE(target_of(o, "blk.3.ffn_up.weight", 2));
   const auto path = quantized("custom", o);
-  GgufFile out(path);
+  model::GgufFile out(path);
   EXPECT_EQ(out.find_tensor("blk.0.ffn_down.weight")->type, GGML_TYPE_Q4_K);
   EXPECT_EQ(out.find_tensor("blk.0.attn_v.weight")->type, GGML_TYPE_Q8_0);
   EXPECT_EQ(out.find_tensor("blk.0.ffn_up.weight")->type, GGML_TYPE_F16);
@@ -271,7 +272,7 @@ TEST(Quantize, FakeGridKeepsTheLayoutAndIsIdempotent) {
   again.in_path = once;
   again.out_path = test::scratch_dir("quant") + "/fake-nf4-twice.gguf";
   quantize_file(again);
-  GgufFile in(mini_llm()), a(once), b(again.out_path);
+  model::GgufFile in(mini_llm()), a(once), b(again.out_path);
   for (const auto& t : in.tensors()) {
     EXPECT_EQ(a.find_tensor(t.name)->type, is_ffn(t.name) ? GGML_TYPE_F16 : t.type) << t.name;
     EXPECT_EQ(bytes_of(a, t.name), bytes_of(b, t.name)) << t.name;
@@ -290,8 +291,8 @@ TEST(Quantize, ImportanceMatrixIsRequiredWhereTheTypeNeedsOne) {
   // An imatrix GGUF in llama-imatrix's layout: <name>.in_sum2 and <name>.counts.
   const std::string im_path = test::scratch_dir("quant") + "/imatrix.gguf";
   {
-    GgufFile in(mini_llm());
-    GgufWriter w(im_path);
+    model::GgufFile in(mini_llm());
+    model::GgufWriter w(im_path);
     std::vector<std::pair<std::string, std::vector<float>>> data;
     for (const auto& t : in.tensors())
       if (is_ffn(t.name)) {
@@ -308,7 +309,7 @@ TEST(Quantize, ImportanceMatrixIsRequiredWhereTheTypeNeedsOne) {
     w.finish();
   }
   o.imatrix_path = im_path;
-  GgufFile out(quantized("iq2-imatrix", o));
+  model::GgufFile out(quantized("iq2-imatrix", o));
   EXPECT_EQ(out.find_tensor("blk.1.ffn_gate.weight")->type, GGML_TYPE_IQ2_XXS);
 }
 
@@ -322,7 +323,7 @@ TEST(Quantize, QuantizedFileLoadsAndRunsInTheDriver) {
   std::vector<float> frame(16 * 256);
   for (size_t i = 0; i < frame.size(); ++i)
     frame[i] = 0.01f * static_cast<float>((i * 37) % 101) - 0.3f;
-  llm->append(first_turn("Go to the kitchen.", {}, frame, false));
+  llm->append(driver::first_turn("Go to the kitchen.", {}, frame, false));
   const auto gen = llm->generate(3, {151645});
   EXPECT_EQ(gen.tokens.size(), 3u);
   for (float v : llm->logits()) ASSERT_TRUE(std::isfinite(v));

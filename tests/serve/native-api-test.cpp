@@ -22,7 +22,7 @@ std::string create_session(httplib::Client& client, const std::string& instructi
 }
 
 json step_request(int t) {
-  return {{"rgb", test::base64(encode_png(test::scene(t)))}};
+  return {{"rgb", test::base64(vision::encode_png(test::scene(t)))}};
 }
 
 json step(httplib::Client& client, const std::string& id, const json& request) {
@@ -84,7 +84,8 @@ TEST(NativeApi, SessionRoundTripWithDepthPoseAndIntrinsics) {
   }
 
   // An 8-bit PNG is no depth in millimetres: refused, naming what is expected.
-  request["depth"] = {{"format", "png16_mm"}, {"data", test::base64(encode_png(test::scene(2)))}};
+  request["depth"] = {{"format", "png16_mm"},
+                      {"data", test::base64(vision::encode_png(test::scene(2)))}};
   auto bad = post_json(client, "/v1/sessions/" + id + "/step", request);
   EXPECT_EQ(bad->status, 400);
   EXPECT_NE(bad->body.find("16-bit single-channel PNG"), std::string::npos) << bad->body;

@@ -22,7 +22,7 @@ TEST(Soak, ResidentMemoryStaysBounded) {
   std::vector<std::string> jpegs, pngs;
   for (int t = 0; t < 16; ++t) {
     jpegs.push_back(test::encode_jpeg(test::swap_red_blue(test::scene(t))));
-    pngs.push_back(test::base64(encode_png(test::scene(t + 50))));
+    pngs.push_back(test::base64(vision::encode_png(test::scene(t + 50))));
   }
   std::string session;
   const auto request = [&](int i) {

@@ -100,7 +100,7 @@ TEST(StreamVlnRoute, WireBgrIsSwappedBackToRgb) {
   Image red{16, 16, {}};
   for (int i = 0; i < 16 * 16; ++i) red.rgb.insert(red.rgb.end(), {230, 20, 10});
   const std::string wire = test::encode_jpeg(test::swap_red_blue(red), 95);
-  const Image raw = decode_image(wire, "wire");
+  const Image raw = vision::decode_image(wire, "wire");
   EXPECT_LT(raw.rgb[0], 60) << "the wire JPEG holds BGR";
   const Image seen = serve::decode_streamvln_request(wire, "{\"reset\": true}", 4096).rgb;
   EXPECT_GT(seen.rgb[0], 200);

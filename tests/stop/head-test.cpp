@@ -153,8 +153,8 @@ TEST(StopHead, BadFilesGetAnErrorNamingTheFileAndField) {
   const std::string corrupt = test::scratch_dir("stop-head") + "/corrupt.gguf";
   std::filesystem::copy_file(path, corrupt, std::filesystem::copy_options::overwrite_existing);
   {
-    const GgufFile file(corrupt);
-    const TensorInfo* t = file.find_tensor("latte.out.weight");
+    const model::GgufFile file(corrupt);
+    const model::TensorInfo* t = file.find_tensor("latte.out.weight");
     ASSERT_NE(t, nullptr);
     std::fstream f(corrupt, std::ios::in | std::ios::out | std::ios::binary);
     f.seekp(static_cast<std::streamoff>(t->offset));

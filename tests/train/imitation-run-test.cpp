@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct RunFiles {
-  SynthResult backbone;
+  model::SynthResult backbone;
   std::string train, val;
 };
 

@@ -29,8 +29,8 @@ inline eval::EpisodeSet generated_episodes(const std::string& split, int count, 
 inline const std::vector<int32_t> kAnswerTokens = {76286, 71858, 51018, 50669, 151645};
 
 // With `vision` the pair (the micro tower projects to the LLM's 64), for closed-loop runs.
-inline SynthResult micro_backbone(bool tied = false, bool vision = false) {
-  SynthOptions options;
+inline model::SynthResult micro_backbone(bool tied = false, bool vision = false) {
+  model::SynthOptions options;
   options.preset = "micro";
   options.seed = 5;
   options.weight_type = GGML_TYPE_F32;
@@ -39,7 +39,7 @@ inline SynthResult micro_backbone(bool tied = false, bool vision = false) {
   options.tied_output = tied;
   options.out_dir =
       scratch_dir(std::string(tied ? "micro-f32-tied" : "micro-f32") + (vision ? "-pair" : ""));
-  return synthesize_backbone(options);
+  return model::synthesize_backbone(options);
 }
 
 // `turns` turns of: prompt text, an image block, "<|im_start|>assistant\n", 4 answer actions

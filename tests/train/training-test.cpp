@@ -60,7 +60,7 @@ TEST(BackboneTrainer, OverfitsAndTheExportedModelAnswersTheLabels) {
     const std::string exported = test::scratch_dir("train") + "/overfit.gguf";
     trainer->export_gguf(exported);  // Q4_0 token_embd
     {
-      GgufFile file(exported);
+      model::GgufFile file(exported);
       EXPECT_EQ(file.find_tensor("token_embd.weight")->type, GGML_TYPE_Q4_0);
       EXPECT_EQ(file.find_tensor("output.weight") != nullptr, !tied);
       EXPECT_EQ(file.get_string_or("edgevln.synth.recipe", "none"), "none");

@@ -25,14 +25,14 @@ namespace {
 // A random tower with F32 weights: tiny (112 px, 8x8 patches pooled to 4x4, tanh GELU in the
 // tower, erf in the projector) or micro (42 px, 3x3 pooled to 2x2: interpolating weights).
 std::string vision_file(const std::string& preset, uint64_t seed = 3) {
-  SynthOptions o;
+  model::SynthOptions o;
   o.preset = preset;
   o.seed = seed;
   o.weight_type = GGML_TYPE_F32;
   o.ffn_type = GGML_TYPE_F32;
   o.write_llm = false;
   o.out_dir = test::scratch_dir("vision-train-" + preset + "-" + std::to_string(seed));
-  return synthesize_backbone(o).vision_path;
+  return model::synthesize_backbone(o).vision_path;
 }
 
 struct Frames {
@@ -40,7 +40,7 @@ struct Frames {
   std::vector<Image> rgb;
 };
 
-Frames frames_of(const VisionConfig& config, int count) {
+Frames frames_of(const model::VisionConfig& config, int count) {
   const auto scene = sim::load_scene(sim::house_scene_id(12));
   const sim::CameraConfig camera = train::reference_camera();
   Frames f;
@@ -74,7 +74,7 @@ double relative_error(const std::vector<float>& a, const std::vector<float>& b) 
 TEST(VisionLabels, TokensTakeTheSharesOfTheirPixels) {
   // A 160x120 frame squashed to 112x112: its left half is floor 1.2 m away, its right half the
   // teal wall of a kitchen 5 m away; the camera stands in the kitchen.
-  VisionConfig config;
+  model::VisionConfig config;
   config.image_size = 112;
   config.patch_size = 14;
   config.pooled_grid = 4;
@@ -223,12 +223,12 @@ TEST(VisionTraining, TheTrainedFileIsWhatTheEncoderRuns) {
   const auto report = train::train_vision(o);
   EXPECT_EQ(report.steps, 6);
   ASSERT_EQ(report.vision_path, dir + "/vision.gguf");
-  const InspectReport inspected = inspect_files({report.vision_path});
+  const model::InspectReport inspected = model::inspect_files({report.vision_path});
   EXPECT_TRUE(inspected.errors.empty()) << inspected.text;
   EXPECT_NE(inspected.text.find("vision: image 42"), std::string::npos) << inspected.text;
   EXPECT_NE(inspected.text.find("trained by train-vision: {"), std::string::npos) << inspected.text;
 
-  GgufFile before(init), after(report.vision_path);
+  model::GgufFile before(init), after(report.vision_path);
   ASSERT_EQ(before.tensors().size(), after.tensors().size());
   for (size_t i = 0; i < before.tensors().size(); ++i) {
     EXPECT_EQ(before.tensors()[i].name, after.tensors()[i].name);
@@ -274,11 +274,11 @@ TEST(VisionTraining, BadFilesGetClearErrors) {
   EXPECT_NE(error.find(dir + "/checkpoint.gguf"), std::string::npos) << error;
   // An LLM file is no vision file.
   fs::remove_all(dir);
-  SynthOptions s;
+  model::SynthOptions s;
   s.preset = "micro";
   s.write_vision = false;
   s.out_dir = test::scratch_dir("vision-train-bad-llm");
-  o.init_path = synthesize_backbone(s).llm_path;
+  o.init_path = model::synthesize_backbone(s).llm_path;
   error = test::error_of([&] { train::train_vision(o); });
   EXPECT_NE(error.find(o.init_path), std::string::npos) << error;
   o.init_path = init;

@@ -34,14 +34,15 @@ TEST(VisionEncoder, RejectsZeroSizedImagesAndWrongFiles) {
 }
 
 // The tiny preset's vision file with the given tower, written once into its own folder.
-std::unique_ptr<VisionEncoder> tiny_tower(SynthOptions::VisionInit init, const std::string& dir) {
-  SynthOptions options;
+std::unique_ptr<VisionEncoder> tiny_tower(model::SynthOptions::VisionInit init,
+                                          const std::string& dir) {
+  model::SynthOptions options;
   options.preset = "tiny";
   options.seed = 3;
   options.vision_init = init;
   options.write_llm = false;
   options.out_dir = test::scratch_dir(dir);
-  return VisionEncoder::load(synthesize_backbone(options).vision_path);
+  return VisionEncoder::load(model::synthesize_backbone(options).vision_path);
 }
 
 // The structured tower (synth --vision-init structured) must keep the frame's layout: through
@@ -49,7 +50,7 @@ std::unique_ptr<VisionEncoder> tiny_tower(SynthOptions::VisionInit init, const s
 // token is a fixed linear function of its region's mean colour, so a frame whose left half is
 // one colour and right half another gives the two colours' tokens in the two halves.
 TEST(VisionEncoder, TheStructuredTowerKeepsEachRegionsColour) {
-  auto encoder = tiny_tower(SynthOptions::VisionInit::Structured, "structured-tower");
+  auto encoder = tiny_tower(model::SynthOptions::VisionInit::Structured, "structured-tower");
   const int size = encoder->image_size(), dim = encoder->embedding_dim();
   const int grid = static_cast<int>(std::lround(std::sqrt(encoder->tokens_per_frame())));
   auto frame = [size](std::array<uint8_t, 3> left, std::array<uint8_t, 3> right) {
@@ -96,7 +97,7 @@ TEST(VisionEncoder, TheStructuredTowerKeepsEachRegionsColour) {
 // the tiny width: the mean normalised colour per channel first (SigLIP's (x / 255 - 0.5) / 0.5),
 // the slot's marker 1 last, and nothing outside the slot.
 TEST(VisionEncoder, TheLocatedTowerWritesEachRegionIntoItsOwnSlot) {
-  auto encoder = tiny_tower(SynthOptions::VisionInit::Located, "located-tower");
+  auto encoder = tiny_tower(model::SynthOptions::VisionInit::Located, "located-tower");
   const int size = encoder->image_size(), dim = encoder->embedding_dim();
   const int tokens = encoder->tokens_per_frame(), slot = dim / tokens;
   const int grid = static_cast<int>(std::lround(std::sqrt(tokens)));

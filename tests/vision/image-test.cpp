@@ -9,7 +9,7 @@
 #include "vision/image-io.h"
 #include "vision/image-resize.h"
 
-using namespace edgevln;
+namespace edgevln::vision {
 
 namespace {
 Image gradient(int w, int h) {
@@ -80,3 +80,5 @@ TEST(Resize, MatchesPillowBitForBit) {
   }
   EXPECT_GE(compared, 6) << "no Pillow fixtures in " << dir;
 }
+
+}  // namespace edgevln::vision

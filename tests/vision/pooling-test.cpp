@@ -2,7 +2,7 @@
 
 #include "vision/pooling.h"
 
-using namespace edgevln;
+namespace edgevln::vision {
 
 // 3 -> 2 with align_corners=False: scale 1.5, sources 0.25 and 1.75.
 TEST(Pooling, HandComputedThreeToTwo) {
@@ -48,3 +48,5 @@ TEST(Pooling, SameSizeIsIdentityAndClampsAtTheEdge) {
   const auto one = bilinear_pooling_weights(5, 1);  // centre sample of a 5-grid
   EXPECT_FLOAT_EQ(one[2 * 5 + 2], 1.0f);
 }
+
+}  // namespace edgevln::vision

@@ -9,7 +9,7 @@
 #include "test-support.h"
 #include "vision/projector-whitening.h"
 
-namespace edgevln {
+namespace edgevln::vision {
 namespace {
 
 // Mean and covariance (dim x dim) of row-major rows.
@@ -97,7 +97,7 @@ TEST(ProjectorWhitening, TheWhitenedFileEncodesWhitenedTokens) {
   const std::string out = test::scratch_dir("whitening") + "/vision.gguf";
   std::filesystem::remove(out);
   write_whitened_vision(files.vision_path, w, out, "test fit");
-  EXPECT_EQ(GgufFile(out).get_string("edgevln.vision.whitening"), "test fit");
+  EXPECT_EQ(model::GgufFile(out).get_string("edgevln.vision.whitening"), "test fit");
 
   auto whitened = VisionEncoder::load(out);
   const auto expected = apply_projector_whitening(w, rows);
@@ -127,4 +127,4 @@ TEST(ProjectorWhitening, TheWhitenedFileEncodesWhitenedTokens) {
 }
 
 }  // namespace
-}  // namespace edgevln
+}  // namespace edgevln::vision
