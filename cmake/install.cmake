@@ -6,11 +6,18 @@ include(CMakePackageConfigHelpers)
 set(EDGEVLN_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/EdgeVLN")
 set(EDGEVLN_INSTALL_DATADIR "${CMAKE_INSTALL_DATADIR}/edgevln")
 
-# The build tree looks like an install prefix: bin/edgevln finds ../share/edgevln, a link to
-# the source data/ (cli/data-dir.h).
-file(MAKE_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}")
-file(CREATE_LINK "${PROJECT_SOURCE_DIR}/data" "${PROJECT_BINARY_DIR}/${EDGEVLN_INSTALL_DATADIR}"
-     SYMBOLIC)
+# The build tree looks like an install prefix: bin/edgevln finds ../share/edgevln
+# (cli/data-dir.h), a folder of links to the source data/'s model and episode and to the
+# llama.cpp source's Qwen2 tokenizer. (Older build trees had one link to data/ there.)
+set(_edgevln_build_data "${PROJECT_BINARY_DIR}/${EDGEVLN_INSTALL_DATADIR}")
+if(IS_SYMLINK "${_edgevln_build_data}")
+  file(REMOVE "${_edgevln_build_data}")
+endif()
+file(MAKE_DIRECTORY "${_edgevln_build_data}")
+foreach(entry reference-model bench-episode)
+  file(CREATE_LINK "${PROJECT_SOURCE_DIR}/data/${entry}" "${_edgevln_build_data}/${entry}" SYMBOLIC)
+endforeach()
+file(CREATE_LINK "${EDGEVLN_QWEN2_VOCAB}" "${_edgevln_build_data}/ggml-vocab-qwen2.gguf" SYMBOLIC)
 
 # libedgevln is static: the llama.cpp/ggml targets it links (llama, ggml, ggml-base and the
 # backends) are installed and exported beside it. Collected from the link properties, so
@@ -117,3 +124,4 @@ install(FILES ${PROJECT_BINARY_DIR}/edgevln.pc DESTINATION ${CMAKE_INSTALL_LIBDI
 
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/data/reference-model ${PROJECT_SOURCE_DIR}/data/bench-episode
         DESTINATION ${EDGEVLN_INSTALL_DATADIR})
+install(FILES ${EDGEVLN_QWEN2_VOCAB} DESTINATION ${EDGEVLN_INSTALL_DATADIR})

@@ -67,11 +67,9 @@ int main(int argc, char** argv) {
     const auto llm = edgevln::LanguageModel::load(positional[1], llm_options, runtime);
     if (stop_head) stop_head->check_backbone(*vision, *llm);
 
-    // StreamVLN's answer grammar, four actions a model call, as the shipped reference model
-    // was trained (`edgevln run` reads this from the file's edgevln.driver.* keys).
-    edgevln::DriverOptions options;
-    options.constrain_to_actions = true;
-    options.min_chunk_actions = options.max_chunk_actions = 4;
+    // The decoding the LLM was trained with (its edgevln.driver.* keys: for the shipped model
+    // StreamVLN's answer grammar, four actions a model call), as `edgevln run` uses it.
+    const edgevln::DriverOptions options = edgevln::trained_driver_options(positional[1]);
     const auto driver = edgevln::Driver::create(*vision, *llm, options, stop_head.get());
 
     driver->reset(frames->instruction());

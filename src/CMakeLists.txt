@@ -14,7 +14,6 @@ pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 # nlohmann_json is header-only: an installed libedgevln.a needs nothing of it.
 target_link_libraries(edgevln PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> ZLIB::ZLIB
                                       Threads::Threads PkgConfig::STB)
-target_compile_definitions(edgevln PRIVATE EDGEVLN_QWEN2_VOCAB="${EDGEVLN_QWEN2_VOCAB}")
 
 add_subdirectory(common)
 add_subdirectory(model)

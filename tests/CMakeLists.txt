@@ -6,6 +6,7 @@ function(edgevln_add_test name)
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE edgevln GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
+  target_compile_definitions(${name} PRIVATE EDGEVLN_TEST_QWEN2_VOCAB="${EDGEVLN_QWEN2_VOCAB}")
   edgevln_target_flags(${name})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "EDGEVLN_TEST_TMP=${CMAKE_BINARY_DIR}/test-tmp"

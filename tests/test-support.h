@@ -30,6 +30,12 @@ inline std::string error_of(const std::function<void()>& f) {
   return "(no error)";
 }
 
+// The Qwen2 tokenizer GGUF that synth and convert copy (llama.cpp's models/ggml-vocab-qwen2.gguf,
+// from the build: tests/CMakeLists.txt).
+inline std::string qwen2_vocab() {
+  return EDGEVLN_TEST_QWEN2_VOCAB;
+}
+
 // `count` procedural episodes of `split` (+ ground truth) written to scratch folder `dir`.
 inline std::string episodes_file(const std::string& split, int count, uint64_t seed,
                                  const std::string& dir) {
@@ -46,6 +52,7 @@ inline std::string episodes_file(const std::string& split, int count, uint64_t s
 
 inline model::SynthResult tiny_backbone() {
   model::SynthOptions options;
+  options.vocab_path = qwen2_vocab();
   options.preset = "tiny";
   options.seed = 1;
   options.out_dir = scratch_dir("tiny-backbone");

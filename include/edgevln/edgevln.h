@@ -143,7 +143,8 @@ class LanguageModel {
   struct Options {
     int context = 4096;  // KV cache size in tokens
     int batch = 512;     // tokens per forward pass
-    // HF hidden_states indices to tap (each 1..n_layer-1, distinct); empty = none.
+    // HF hidden_states indices to tap (each 1..n_layer-1, distinct); empty = none. A Driver
+    // that runs a stop head needs the head's StopHead::tap_layer() among them.
     std::vector<int> tap_layers;
     // F32 KV cache and no flash attention (whose CPU kernel rounds to F16): for parity checks.
     bool exact_attention = false;
@@ -282,6 +283,12 @@ struct DriverOptions {
   uint64_t phrase_seed = 0;
   PruneOptions prune;
 };
+
+// `base` with the decoding an LLM file was trained with: its edgevln.driver.* keys (answer
+// grammar, chunk lengths; written by `edgevln train-backbone`) replace those fields, the rest of
+// `base` stays, as do the fields whose key the file lacks. Throws naming the file and key where
+// a value is out of range.
+DriverOptions trained_driver_options(const std::string& llm_path, DriverOptions base = {});
 
 struct StepTimings {
   double vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0, stop_head_ms = 0,

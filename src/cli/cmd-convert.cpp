@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "cli/commands.h"
+#include "cli/data-dir.h"
 #include "convert/convert.h"
 #include "model/tensor-encode.h"
 
@@ -24,11 +25,13 @@ void add_convert_command(CLI::App& app) {
   cmd->add_option("--out", opts->out_dir, "output directory")->required();
   cmd->add_option("--type", *type, "matrix precision: f16, bf16 or f32 (norms, biases: f32)")
       ->capture_default_str();
-  cmd->add_option("--vocab", opts->vocab_path, "Qwen2 tokenizer GGUF (default: the bundle's)");
+  cmd->add_option("--vocab", opts->vocab_path,
+                  "Qwen2 tokenizer GGUF (default: " + data_path_for_help(kQwen2VocabFile) + ")");
   cmd->add_flag("--print-map", *print_map, "print 'HF name -> GGUF name' for every tensor");
   cmd->add_flag("--check", *dry_run, "validate the checkpoint and print the plan; write nothing");
   cmd->callback([opts, type, print_map, dry_run] {
     opts->type = model::parse_ggml_type(*type, "--type");
+    if (opts->vocab_path.empty()) opts->vocab_path = data_path(kQwen2VocabFile);
     const auto start = std::chrono::steady_clock::now();
     const bool tty = isatty(fileno(stderr));
     const auto progress = [tty](const std::string& name, size_t done, size_t total) {

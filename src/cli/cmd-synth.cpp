@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "cli/commands.h"
+#include "cli/data-dir.h"
 #include "model/synth.h"
 #include "model/tensor-encode.h"
 
@@ -29,7 +30,8 @@ void add_synth_command(CLI::App& app) {
   cmd->add_option(
       "--vision-image-size", opts->vision_image_size,
       "override the preset's image size (random tower; pooled to ceil(grid/2)^2 tokens)");
-  cmd->add_option("--vocab", opts->vocab_path, "Qwen2 tokenizer GGUF (default: the bundle's)");
+  cmd->add_option("--vocab", opts->vocab_path,
+                  "Qwen2 tokenizer GGUF (default: " + data_path_for_help(kQwen2VocabFile) + ")");
   cmd->add_flag("--tied-output", opts->tied_output, "no output.weight: the LM head is token_embd");
   cmd->add_option("--llm-init-std", opts->llm_init_std,
                   "standard deviation of the LLM's random matrices")
@@ -65,6 +67,7 @@ void add_synth_command(CLI::App& app) {
     opts->write_vision = parts->find("vision") != std::string::npos;
     if (!opts->write_llm && !opts->write_vision)
       throw Error("--parts: expected llm, vision or llm,vision, got '" + *parts + "'");
+    if (opts->write_llm && opts->vocab_path.empty()) opts->vocab_path = data_path(kQwen2VocabFile);
     opts->ffn_type = model::parse_ggml_type(*ffn, "--ffn-type");
     opts->weight_type = model::parse_ggml_type(*weights, "--weight-type");
     if (!model::is_float_type(opts->weight_type))

@@ -131,18 +131,11 @@ DriverOptions driver_options(const ModelArgs& a) {
     if (a.stop_min_steps >= 0) trigger.min_steps = a.stop_min_steps;
     options.stop_trigger = trigger;
   }
-  const model::TrainedDecoding trained =
-      a.model.empty() ? model::TrainedDecoding{}
-                      : model::read_trained_decoding(model::GgufFile(a.model));
-  if (a.no_constrain || a.constrain)
-    options.constrain_to_actions = a.constrain;
-  else
-    options.constrain_to_actions =
-        trained.constrain_to_actions.value_or(options.constrain_to_actions);
-  options.min_chunk_actions =
-      a.min_chunk ? a.min_chunk : trained.min_chunk_actions.value_or(options.min_chunk_actions);
-  options.max_chunk_actions =
-      a.max_chunk ? a.max_chunk : trained.max_chunk_actions.value_or(options.max_chunk_actions);
+  // The flags over the file's trained decoding over the defaults.
+  if (!a.model.empty()) options = trained_driver_options(a.model, options);
+  if (a.no_constrain || a.constrain) options.constrain_to_actions = a.constrain;
+  if (a.min_chunk) options.min_chunk_actions = a.min_chunk;
+  if (a.max_chunk) options.max_chunk_actions = a.max_chunk;
   if (options.constrain_to_actions && options.min_chunk_actions > options.max_chunk_actions)
     throw Error("chunk lengths " + std::to_string(options.min_chunk_actions) + ".." +
                 std::to_string(options.max_chunk_actions) + " (--min-chunk/--max-chunk, else " +

@@ -15,7 +15,6 @@
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
 #include "model/gguf-writer.h"
-#include "model/synth.h"
 #include "model/tensor-encode.h"
 
 namespace fs = std::filesystem;
@@ -181,7 +180,7 @@ Plan make_plan(const ConvertOptions& o, const SafetensorsCheckpoint& ckpt) {
   Plan p;
   p.config = read_checkpoint_config(o.hf_dir);
   p.warnings = p.config.warnings;
-  p.vocab_path = o.vocab_path.empty() ? model::default_vocab_path() : o.vocab_path;
+  p.vocab_path = model::required_vocab_path(o.vocab_path, "convert");
   if (!model::is_float_type(o.type))
     throw Error(std::string("convert: --type ") + ggml_type_name(o.type) +
                 ": expected f16, bf16 or f32 (quantize afterwards with edgevln quantize)");

@@ -26,7 +26,7 @@ struct ConvertOptions {
   std::string hf_dir;
   std::string out_dir;
   ggml_type type = GGML_TYPE_F16;  // every matrix; norms and biases stay F32
-  std::string vocab_path;          // Qwen2 tokenizer GGUF; empty = the bundle's
+  std::string vocab_path;          // Qwen2 tokenizer GGUF (required)
 };
 
 // One tensor of the plan: where it comes from and where it goes.

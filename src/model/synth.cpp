@@ -236,7 +236,7 @@ void make_local_heads(std::vector<TensorPlan>& plan, const LlmShape& s, double r
 void write_llm(const std::string& path, const LlmShape& s, const SynthOptions& o,
                uint32_t tokens_per_frame, const ProgressFn& progress) {
   GgufWriter writer(path);
-  copy_qwen2_tokenizer(writer, o.vocab_path.empty() ? default_vocab_path() : o.vocab_path, s.vocab);
+  copy_qwen2_tokenizer(writer, required_vocab_path(o.vocab_path, "synth"), s.vocab);
   write_llm_config(writer, llm_config(s));
   writer.set_string("general.name", "edgevln-synth-" + o.preset);
   writer.set_string("edgevln.synth.recipe", recipe(o, "llm"));
@@ -443,11 +443,6 @@ void write_vision(const std::string& path, const VisionShape& s, const SynthOpti
 }
 
 }  // namespace
-
-std::string default_vocab_path() {
-  if (const char* env = std::getenv("EDGEVLN_QWEN2_VOCAB")) return env;
-  return EDGEVLN_QWEN2_VOCAB;
-}
 
 SynthResult synthesize_backbone(const SynthOptions& options, const ProgressFn& progress) {
   if (options.out_dir.empty()) throw Error("synth: --out DIR is required");

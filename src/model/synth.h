@@ -16,7 +16,7 @@ struct SynthOptions {
   ggml_type weight_type = GGML_TYPE_F16;  // every other matrix (norms and biases stay F32)
   uint64_t seed = 0;
   std::string out_dir;
-  std::string vocab_path;  // Qwen2 tokenizer GGUF; empty = the bundle's ggml-vocab-qwen2.gguf
+  std::string vocab_path;  // Qwen2 tokenizer GGUF (required when write_llm)
   bool write_llm = true;
   bool write_vision = true;
   // Overrides of the preset's LLM depth, for mid-size benchmarks (0 = preset).
@@ -57,7 +57,6 @@ struct SynthResult {
 
 using ProgressFn = std::function<void(const std::string& tensor, size_t done, size_t total)>;
 
-std::string default_vocab_path();
 SynthResult synthesize_backbone(const SynthOptions& options, const ProgressFn& progress = {});
 
 }  // namespace edgevln::model

@@ -10,6 +10,14 @@
 
 namespace edgevln::model {
 
+const std::string& required_vocab_path(const std::string& path, const std::string& who) {
+  if (path.empty())
+    throw Error(who +
+                ": no Qwen2 tokenizer GGUF given (vocab_path is empty; the edgevln command "
+                "takes --vocab, default its data folder's ggml-vocab-qwen2.gguf)");
+  return path;
+}
+
 void copy_qwen2_tokenizer(GgufWriter& writer, const std::string& vocab_path, uint32_t n_vocab,
                           const std::map<int64_t, std::pair<std::string, bool>>& extra) {
   GgufFile vocab(vocab_path);

@@ -277,7 +277,12 @@ TEST(Cli, BenchSweepsConfigurationsWithRepeats) {
                                             "buffered_ms",
                                             "step_ms_min",
                                             "step_ms_max",
-                                            "actions_consistent"};
+                                            "actions_consistent",
+                                            "power_mode",
+                                            "power_mode_id",
+                                            "cpu_max_mhz",
+                                            "gpu_mhz",
+                                            "emc_mhz"};
   ASSERT_EQ(csv_fields(lines[0]), columns);
   const uint64_t weight_bytes =
       edgevln::file_size(files.llm_path) + edgevln::file_size(files.vision_path);
@@ -297,6 +302,9 @@ TEST(Cli, BenchSweepsConfigurationsWithRepeats) {
     EXPECT_GE(std::stoull(value("peak_rss_bytes")), weight_bytes) << lines[row];
     EXPECT_EQ(value("actions_consistent"), "true");
     EXPECT_GT(std::stod(value("step_ms")), 0);
+    if (!std::filesystem::exists("/var/lib/nvpmodel/status")) {  // not a Jetson
+      EXPECT_EQ(value("power_mode"), "unknown");
+    }
     if (!sensor) {
       EXPECT_EQ(value("power_sensor"), "absent");
       EXPECT_EQ(value("mean_power_w"), "absent");

@@ -21,7 +21,7 @@ namespace {
 
 const std::vector<std::string>& base_vocab() {
   static const std::vector<std::string> tokens = [] {
-    model::GgufFile vocab(model::default_vocab_path());
+    model::GgufFile vocab(test::qwen2_vocab());
     gguf_context* g = vocab.raw();
     const int64_t id = gguf_find_key(g, "tokenizer.ggml.tokens");
     const int64_t types = gguf_find_key(g, "tokenizer.ggml.token_type");
@@ -42,6 +42,7 @@ std::string write_fixture(const std::string& name, const test::HfFixture& fixtur
 
 convert::ConvertResult run(const std::string& dir, ggml_type type = GGML_TYPE_F32) {
   convert::ConvertOptions o;
+  o.vocab_path = test::qwen2_vocab();
   o.hf_dir = dir + "/hf";
   o.out_dir = dir + "/out";
   o.type = type;
@@ -141,6 +142,7 @@ TEST(Convert, PrecisionChoiceAppliesToMatricesOnly) {
     }
   }
   convert::ConvertOptions o;
+  o.vocab_path = test::qwen2_vocab();
   o.hf_dir = dir + "/hf";
   o.out_dir = dir + "/q";
   o.type = GGML_TYPE_Q4_0;

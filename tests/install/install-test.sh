@@ -76,6 +76,14 @@ grep -qF "stop head: $data/reference-model/latte.gguf (latte)" demo.out ||
 grep -qF "$source/data" demo.out && fail "the demo used the source tree's data ($source/data)"
 grep -qE '^driver +2' demo.out || fail "the demo's summary has no 2-episode driver row"
 
+echo "== $prefix/bin/edgevln synth: the installed Qwen2 tokenizer"
+[[ -f "$data/ggml-vocab-qwen2.gguf" ]] || fail "no $data/ggml-vocab-qwen2.gguf installed"
+"$prefix/bin/edgevln" synth --help | grep -qF "$data/ggml-vocab-qwen2.gguf" ||
+  fail "synth --help names no $data/ggml-vocab-qwen2.gguf"
+"$prefix/bin/edgevln" synth --preset tiny --out synth >/dev/null
+"$prefix/bin/edgevln" inspect synth/llm.gguf | grep -q "tokenizer" ||
+  fail "the installed synth wrote no tokenizer: $("$prefix/bin/edgevln" inspect synth/llm.gguf)"
+
 echo "== the data folder: EDGEVLN_DATA_DIR overrides; none found is a clear error"
 if EDGEVLN_DATA_DIR=$work/nowhere "$prefix/bin/edgevln" demo --episodes 1 --out demo \
   >nowhere.out 2>&1; then

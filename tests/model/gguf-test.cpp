@@ -173,8 +173,9 @@ TEST(Backbone, TrainedDecodingKeysAreReadAndValidated) {
   const TrainedDecoding none =
       read_trained_decoding(GgufFile(file_with("none", [](GgufWriter&) {})));
   EXPECT_FALSE(none.constrain_to_actions || none.min_chunk_actions || none.max_chunk_actions);
-  const TrainedDecoding four = read_trained_decoding(
-      GgufFile(file_with("four", [](GgufWriter& w) { write_trained_decoding(w, true, 4, 4); })));
+  const std::string four_path =
+      file_with("four", [](GgufWriter& w) { write_trained_decoding(w, true, 4, 4); });
+  const TrainedDecoding four = read_trained_decoding(GgufFile(four_path));
   EXPECT_EQ(four.constrain_to_actions, true);
   EXPECT_EQ(four.min_chunk_actions, 4);
   EXPECT_EQ(four.max_chunk_actions, 4);
@@ -205,6 +206,30 @@ TEST(Backbone, TrainedDecodingKeysAreReadAndValidated) {
   const std::string floating =
       file_with("float", [](GgufWriter& w) { w.set_f32(keys::kDriverMaxChunk, 4); });
   expect_error([&] { read_trained_decoding(GgufFile(floating)); }, "expected an integer");
+
+  // The public form: the file's keys over the given options, the rest kept.
+  DriverOptions base;
+  base.window_steps = 16;
+  base.max_chunk_actions = 5;
+  const DriverOptions trained = trained_driver_options(four_path, base);
+  EXPECT_TRUE(trained.constrain_to_actions);
+  EXPECT_EQ(trained.min_chunk_actions, 4);
+  EXPECT_EQ(trained.max_chunk_actions, 4);
+  EXPECT_EQ(trained.window_steps, 16);
+  const DriverOptions untouched =
+      trained_driver_options(file_with("plain", [](GgufWriter&) {}), base);
+  EXPECT_FALSE(untouched.constrain_to_actions);
+  EXPECT_EQ(untouched.max_chunk_actions, 5);
+  expect_error([&] { trained_driver_options(crossed); }, crossed + ": ");
+}
+
+TEST(Backbone, SynthNeedsATokenizerFileForTheLlm) {
+  SynthOptions o;
+  o.preset = "tiny";
+  o.out_dir = test::scratch_dir("synth-no-vocab");
+  expect_error([&] { synthesize_backbone(o); }, "synth: no Qwen2 tokenizer GGUF given");
+  o.write_llm = false;  // the vision file alone needs none
+  EXPECT_NO_THROW(synthesize_backbone(o));
 }
 
 TEST(Backbone, SynthTinyValidatesAndSwappedRolesAreRejected) {
@@ -224,6 +249,7 @@ TEST(Backbone, SynthTinyValidatesAndSwappedRolesAreRejected) {
 // A larger image runs a larger patch grid, pooled as StreamVLN pools it, through the encoder.
 TEST(Backbone, SynthImageSizeOverrideGivesTheLargerGrid) {
   SynthOptions o;
+  o.vocab_path = test::qwen2_vocab();
   o.preset = "micro";
   o.write_llm = false;
   o.vision_image_size = 70;  // 5x5 patches of 14, pooled to 3x3
@@ -255,7 +281,7 @@ TEST(Backbone, WrittenConfigReadsBackTheSame) {
   lc.rms_eps = 1e-5f;
   lc.rope_theta = 5e5f;
   rewrite(files.llm_path, dir + "/llm.gguf", "", "", {}, [&](GgufWriter& w) {
-    copy_qwen2_tokenizer(w, default_vocab_path(), lc.n_vocab);
+    copy_qwen2_tokenizer(w, test::qwen2_vocab(), lc.n_vocab);
     write_llm_config(w, lc);
   });
   const LlmConfig lr = read_llm_config(GgufFile(dir + "/llm.gguf"));
@@ -316,6 +342,8 @@ TEST(Backbone, EncodeRejectsRowsThatDoNotFitTheType) {
 TEST(Backbone, SynthInitSpreadsAreTheRequestedOnes) {
   auto spread = [](float llm_std, float position_std, bool vision) {
     SynthOptions o;
+    o.vocab_path = test::qwen2_vocab();
+    o.vocab_path = test::qwen2_vocab();
     o.preset = "micro";
     o.seed = 5;
     o.weight_type = o.ffn_type = GGML_TYPE_F32;

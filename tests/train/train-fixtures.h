@@ -31,6 +31,7 @@ inline const std::vector<int32_t> kAnswerTokens = {76286, 71858, 51018, 50669, 1
 // With `vision` the pair (the micro tower projects to the LLM's 64), for closed-loop runs.
 inline model::SynthResult micro_backbone(bool tied = false, bool vision = false) {
   model::SynthOptions options;
+  options.vocab_path = test::qwen2_vocab();
   options.preset = "micro";
   options.seed = 5;
   options.weight_type = GGML_TYPE_F32;

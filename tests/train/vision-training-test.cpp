@@ -26,6 +26,7 @@ namespace {
 // tower, erf in the projector) or micro (42 px, 3x3 pooled to 2x2: interpolating weights).
 std::string vision_file(const std::string& preset, uint64_t seed = 3) {
   model::SynthOptions o;
+  o.vocab_path = test::qwen2_vocab();
   o.preset = preset;
   o.seed = seed;
   o.weight_type = GGML_TYPE_F32;
@@ -275,6 +276,7 @@ TEST(VisionTraining, BadFilesGetClearErrors) {
   // An LLM file is no vision file.
   fs::remove_all(dir);
   model::SynthOptions s;
+  s.vocab_path = test::qwen2_vocab();
   s.preset = "micro";
   s.write_vision = false;
   s.out_dir = test::scratch_dir("vision-train-bad-llm");

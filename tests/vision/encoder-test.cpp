@@ -37,6 +37,7 @@ TEST(VisionEncoder, RejectsZeroSizedImagesAndWrongFiles) {
 std::unique_ptr<VisionEncoder> tiny_tower(model::SynthOptions::VisionInit init,
                                           const std::string& dir) {
   model::SynthOptions options;
+  options.vocab_path = test::qwen2_vocab();
   options.preset = "tiny";
   options.seed = 3;
   options.vision_init = init;
