@@ -2,6 +2,7 @@
 BUILD ?= build
 ASAN_BUILD ?= build-asan
 ARM_BUILD ?= build-arm
+ARM_CHECK_ARGS ?=
 GCC11_BUILD ?= build-gcc11
 JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
@@ -38,10 +39,10 @@ asan: deps
 
 # The Jetson's CPU, emulated: an aarch64 cross build (armv8.2-a+dotprod+fp16), the numeric
 # suites under qemu-aarch64, and the shipped model's actions compared with this machine's
-# (docs/jetson.md, "Tested under emulation").
+# (docs/building.md, "For a Jetson"). ARM_CHECK_ARGS=--quick is CI's bounded subset.
 arm-check: build
 	scripts/install-deps.sh --arm
-	scripts/arm-check.sh $(BUILD) $(ARM_BUILD)
+	scripts/arm-check.sh $(ARM_CHECK_ARGS) $(BUILD) $(ARM_BUILD)
 
 # JetPack 6's compiler: the whole project with g++-11 -std=c++17, warnings as errors in our code.
 gcc11-check: deps

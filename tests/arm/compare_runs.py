@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 NAMES = ["x86", "aarch64"]
+ONLY_COMMON = False
 
 
 def read_lines(path):
@@ -59,6 +60,9 @@ def compare_eval(x86, arm):
         return {r["episode_id"]: r for r in read_lines(path)}
     a = by_id(x86 / "eval" / "results.jsonl")
     b = by_id(arm / "eval" / "results.jsonl")
+    if ONLY_COMMON:
+        a = {i: a[i] for i in a if i in b}
+        b = {i: b[i] for i in b if i in a}
     if a.keys() != b.keys():
         print(f"episodes: {NAMES[0]} ran {sorted(a)}, {NAMES[1]} ran {sorted(b)}")
         return False
@@ -68,9 +72,15 @@ def compare_eval(x86, arm):
         xa, xb = a[i]["actions"], b[i]["actions"]
         at = next((k for k in range(min(len(xa), len(xb))) if xa[k] != xb[k]), min(len(xa), len(xb)))
         print(f"  episode {i}: first differs at step {at} ({len(xa)} vs {len(xb)} steps)")
+    # The same actions give the same positions; the metrics then agree to the last bits of
+    # their float sums (libm and fused multiply-adds differ between the machines).
     metrics = ["success", "spl", "ndtw", "ne", "tl"]
-    differ = [i for i in a if any(a[i].get(m) != b[i].get(m) for m in metrics)]
-    print(f"  metrics (success, SPL, nDTW, NE, TL) equal on {len(a) - len(differ)} of {len(a)}")
+    def close(x, y):
+        return x == y or abs(x - y) <= 1e-9 * max(abs(x), abs(y))
+    differ = [i for i in a if i not in parted
+              and not all(close(a[i][m], b[i][m]) for m in metrics)]
+    print(f"  metrics (success, SPL, nDTW, NE, TL) within 1e-9 on {len(a) - len(parted) - len(differ)}"
+          f" of the {len(a) - len(parted)} episodes with equal actions")
     return not parted and not differ
 
 
@@ -79,8 +89,12 @@ def main():
     parser.add_argument("reference", type=Path)
     parser.add_argument("other", type=Path)
     parser.add_argument("--names", default="x86,aarch64", help="the two machines, for the report")
+    parser.add_argument("--common-episodes", action="store_true",
+                        help="compare the episodes both runs finished (one was stopped early)")
     args = parser.parse_args()
     NAMES[:] = args.names.split(",", 1)
+    global ONLY_COMMON
+    ONLY_COMMON = args.common_episodes
     x86, arm = args.reference, args.other
     ok = compare_replay(x86, arm)
     if (x86 / "eval").exists() or (arm / "eval").exists():
