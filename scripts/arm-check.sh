@@ -4,7 +4,8 @@
 # drives the shipped model (one thread on both machines: the flash-attention split depends on the
 # thread count, docs/results.md) over the bench episode and over procedural val_unseen episodes on
 # this machine and under emulation, and compares actions and decision margins
-# (tests/arm/compare_runs.py). Usage: scripts/arm-check.sh [--quick] [X86_BUILD] [ARM_BUILD]
+# (tests/arm/compare_runs.py: it fails on the bench episode's actions or a margin moved past
+# its bound, and reports the episodes). Usage: scripts/arm-check.sh [--quick] [X86_BUILD] [ARM_BUILD]
 # Emulation is slow where the code computes in FP16 (qemu runs half-precision arithmetic in
 # software): the vision suite ran over 10 minutes here against 1.7 s natively, and an episode
 # of the shipped model takes about 40x its native time. --quick (CI) runs the model and

@@ -4,7 +4,13 @@
 Each of X86_DIR and ARM_DIR holds bench-episode.jsonl (`edgevln run --out`: one line per step
 with its action and, for a model call, its decision margin) and, optionally, eval/results.jsonl
 (`edgevln eval`: one line per episode with its action string). bench/gpu-check.sh uses it for
-the GPU backend against the CPU one. Prints the figures and exits 1
+the GPU backend against the CPU one.
+
+Exit status 1 when the bench episode's actions differ or a decision margin there moves by more
+than --margin-bound (0.1 logits: about twice the largest difference measured between x86 and
+emulated aarch64, docs/results.md). The procedural episodes are reported, not gated: an
+episode's closest decision can sit below that bound, and one differing action changes every
+later frame. Prints the figures and exits 1
 when an action differs; the margins are reported, and where actions part the margin of the
 decision where they first part is shown (a small margin is where the two machines' float
 rounding may pick different tokens).
@@ -26,7 +32,7 @@ def read_lines(path):
         sys.exit(f"compare_runs.py: {path}: {e}")
 
 
-def compare_replay(x86, arm):
+def compare_replay(x86, arm, margin_bound):
     a = read_lines(x86 / "bench-episode.jsonl")
     b = read_lines(arm / "bench-episode.jsonl")
     if len(a) != len(b):
@@ -52,7 +58,10 @@ def compare_replay(x86, arm):
     if first_parting:
         step, xa, xb, ma, mb = first_parting
         print(f"  first parting at step {step}: action {xa} vs {xb}, margins {ma} vs {mb}")
-    return same == len(a)
+    within = not margins or max(margins)[0] <= margin_bound
+    if not within:
+        print(f"  a margin moved by more than the bound {margin_bound}")
+    return same == len(a) and within
 
 
 def compare_eval(x86, arm):
@@ -91,14 +100,16 @@ def main():
     parser.add_argument("--names", default="x86,aarch64", help="the two machines, for the report")
     parser.add_argument("--common-episodes", action="store_true",
                         help="compare the episodes both runs finished (one was stopped early)")
+    parser.add_argument("--margin-bound", type=float, default=0.1,
+                        help="largest allowed change of a bench-episode decision margin (logits)")
     args = parser.parse_args()
     NAMES[:] = args.names.split(",", 1)
     global ONLY_COMMON
     ONLY_COMMON = args.common_episodes
     x86, arm = args.reference, args.other
-    ok = compare_replay(x86, arm)
+    ok = compare_replay(x86, arm, args.margin_bound)
     if (x86 / "eval").exists() or (arm / "eval").exists():
-        ok = compare_eval(x86, arm) and ok
+        compare_eval(x86, arm)
     sys.exit(0 if ok else 1)
 
 
