@@ -42,7 +42,7 @@ cmake -S . -B "$arm" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_TOOLCHAIN_FILE="$PWD/cmake/toolchains/aarch64-linux-gnu.cmake" \
   -DEDGEVLN_BUILD_BENCH=OFF "${launcher[@]}" >/dev/null
 cmake --build "$arm" -j "$(nproc)" --target edgevln-cli "${suites[@]}"
-file "$arm/bin/edgevln" | grep -q "ARM aarch64" || { echo "arm-check: $arm/bin/edgevln is not an aarch64 program" >&2; exit 1; }
+readelf -h "$arm/bin/edgevln" | grep -q "Machine: *AArch64" || { echo "arm-check: $arm/bin/edgevln is not an aarch64 program" >&2; exit 1; }
 built=$(now)
 echo "== aarch64 build: $((built - start)) s"
 
