@@ -11,7 +11,8 @@
 # of the shipped model takes about 40x its native time. --quick (CI) runs the model and
 # pruning suites (less the one test that encodes through an F16 tower), the bench episode's
 # replay (the whole driver with the restricted head) and 1 episode; the full check runs all
-# five suites and 20 episodes, hours on 2 cores.
+# five suites and 20 episodes: hours on 2 cores (the 20 episodes alone, 3797 steps, about 100 min
+# at the 1.6 s per step measured).
 # Environment: EDGEVLN_ARM_EPISODES (default 20, --quick 1), EDGEVLN_ARM_WORK (default
 # ARM_BUILD/arm-check).
 set -euo pipefail

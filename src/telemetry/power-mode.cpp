@@ -134,8 +134,10 @@ std::string known_or_unknown(const std::string& text) {
   return text.empty() ? "unknown" : text;
 }
 
+std::string whole_mhz(std::uint64_t hz) { return std::to_string((hz + 500000) / 1000000); }
+
 std::string mhz_text(const std::optional<std::uint64_t>& hz) {
-  return hz ? std::to_string((*hz + 500000) / 1000000) + " MHz" : "unknown";
+  return hz ? whole_mhz(*hz) + " MHz" : "unknown";
 }
 
 }  // namespace
@@ -221,7 +223,7 @@ std::string power_mode_summary(const PowerMode& mode) {
     text = "power mode unknown";
   text += "; CPU ";
   if (mode.cpu_min_hz && *mode.cpu_min_hz != *mode.cpu_max_hz)
-    text += std::to_string((*mode.cpu_min_hz + 500000) / 1000000) + "-" + mhz_text(mode.cpu_max_hz);
+    text += whole_mhz(*mode.cpu_min_hz) + "-" + mhz_text(mode.cpu_max_hz);
   else
     text += mhz_text(mode.cpu_max_hz);
   return text + "; GPU " + mhz_text(mode.gpu_hz) + "; EMC " + mhz_text(mode.emc_hz);
