@@ -10,7 +10,7 @@ LAUNCHER := $(if $(shell command -v ccache),-DCMAKE_C_COMPILER_LAUNCHER=ccache -
 CMAKE_ARGS ?=
 PREFIX ?= /usr/local
 
-.PHONY: deps build demo test asan arm-check gcc11-check microbench install format clean
+.PHONY: deps build demo test asan arm-check gcc11-check slurm-check microbench install format clean
 
 deps:
 	scripts/install-deps.sh
@@ -51,6 +51,12 @@ gcc11-check: deps
 	  -DCMAKE_CXX_COMPILER=g++-11 -DEDGEVLN_WARNINGS_AS_ERRORS=ON $(LAUNCHER) $(CMAKE_ARGS)
 	cmake --build $(GCC11_BUILD) -j $(JOBS)
 	cd $(GCC11_BUILD) && ctest --output-on-failure -j $(JOBS) -R '^(model|vision|llm|driver)_tests$$'
+
+# A split evaluation on a one-node Slurm cluster started on loopback (docs/evaluation.md,
+# "On a Slurm cluster"): the array job and its merge against a single-process run.
+slurm-check: build
+	scripts/install-deps.sh --slurm
+	cd $(BUILD) && ctest --output-on-failure -L slurm
 
 microbench: build
 	bench/microbenchmarks.sh $(BUILD)

@@ -2,16 +2,20 @@
 # Installs EdgeVLN's build and test dependencies on Debian 12 (apt packages only), then the
 # pinned llama.cpp source (scripts/fetch-llama.sh). Safe to run again: it skips what is there.
 # --arm adds the aarch64 cross toolchain, qemu-user and the arm64 libraries (make arm-check);
-# --gcc11 adds g++-11, JetPack 6's compiler (make gcc11-check).
+# --gcc11 adds g++-11, JetPack 6's compiler (make gcc11-check); --slurm adds munge, slurmctld,
+# slurmd and Slurm's client commands (make slurm-check). Chromium and the pinned playwright-core
+# (tests/report/package-lock.json) are for the report's browser test.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 arm=0
 gcc11=0
+slurm=0
 for arg in "$@"; do
   case "$arg" in
     --arm) arm=1 ;;
     --gcc11) gcc11=1 ;;
-    *) echo "install-deps.sh: unknown option $arg (expected --arm or --gcc11)" >&2; exit 2 ;;
+    --slurm) slurm=1 ;;
+    *) echo "install-deps.sh: unknown option $arg (expected --arm, --gcc11 or --slurm)" >&2; exit 2 ;;
   esac
 done
 packages=(
@@ -19,8 +23,10 @@ packages=(
   nlohmann-json3-dev libcli11-dev libstb-dev zlib1g-dev libgtest-dev libgmock-dev
   libcpp-httplib-dev
   python3-torch python3-numpy python3-pil   # the PyTorch reference of the parity tests
+  chromium                                  # the report's browser test
 )
 ((gcc11)) && packages+=(g++-11)
+((slurm)) && packages+=(munge slurmctld slurmd slurm-client)
 if ((arm)); then
   packages+=(crossbuild-essential-arm64 qemu-user)
   # The arm64 builds of the libraries that ship compiled code or per-architecture files.
@@ -54,3 +60,20 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 "$root/scripts/fetch-llama.sh"
+
+# playwright-core for the browser test, exactly as tests/report/package-lock.json pins it
+# (npm ci checks each package's integrity against the lock).
+report="$root/tests/report"
+wanted="$(node -e 'console.log(require(process.argv[1]).packages["node_modules/playwright-core"].version)' \
+  "$report/package-lock.json")"
+have="$(node -e 'try{console.log(require(process.argv[1]).version)}catch(e){}' \
+  "$report/node_modules/playwright-core/package.json")"
+if [[ "$have" != "$wanted" ]]; then
+  node_major="$(node -p 'process.versions.node.split(".")[0]')"
+  if ((node_major < 20)); then
+    echo "install-deps.sh: playwright-core $wanted needs Node.js 20 or later, found $(node --version)" >&2
+    exit 1
+  fi
+  echo "installing playwright-core $wanted (tests/report)"
+  npm ci --prefix "$report" --no-audit --no-fund --silent
+fi

@@ -15,16 +15,6 @@ CategoryMeans means_of(const telemetry::CategorySummary& c) {
   return m;
 }
 
-CategoryMeans category_from_json(const nlohmann::json& j) {
-  CategoryMeans m;
-  m.steps = j.at("steps").get<size_t>();
-  m.total_ms = j.at("total_ms").get<double>();
-  m.untimed_ms = j.at("untimed_ms").get<double>();
-  for (size_t p = 0; p < telemetry::kPhaseCount; ++p)
-    m.phase_ms[p] = j.at("phases_ms").at(telemetry::phase_name(telemetry::kAllPhases[p]));
-  return m;
-}
-
 std::vector<telemetry::FileResidency> files_from_json(const nlohmann::json& j) {
   std::vector<telemetry::FileResidency> files;
   for (const auto& f : j)
@@ -43,6 +33,22 @@ nlohmann::json optional_json(const std::optional<T>& value) {
 std::array<CategoryMeans, kCategoryCount> category_means(const telemetry::LatencySummary& s) {
   return {means_of(s.all), means_of(s.generation), means_of(s.window_boundary),
           means_of(s.buffered)};
+}
+
+CategoryMeans category_from_json(const nlohmann::json& j) {
+  CategoryMeans m;
+  m.steps = j.at("steps").get<size_t>();
+  m.total_ms = j.at("total_ms").get<double>();
+  m.untimed_ms = j.at("untimed_ms").get<double>();
+  for (size_t p = 0; p < telemetry::kPhaseCount; ++p)
+    m.phase_ms[p] = j.at("phases_ms").at(telemetry::phase_name(telemetry::kAllPhases[p]));
+  return m;
+}
+
+nlohmann::json latency_json(const std::array<CategoryMeans, kCategoryCount>& categories) {
+  nlohmann::json latency = nlohmann::json::object();
+  for (size_t c = 0; c < kCategoryCount; ++c) latency[kCategoryNames[c]] = categories[c];
+  return latency;
 }
 
 void to_json(nlohmann::json& j, const CategoryMeans& m) {
@@ -65,8 +71,7 @@ double resident_fraction(const std::vector<telemetry::FileResidency>& files) {
 }
 
 void to_json(nlohmann::json& j, const RepeatMeasurement& m) {
-  nlohmann::json latency = nlohmann::json::object();
-  for (size_t c = 0; c < kCategoryCount; ++c) latency[kCategoryNames[c]] = m.latency[c];
+  const nlohmann::json latency = latency_json(m.latency);
   nlohmann::json power = nullptr;
   if (m.power)
     power = {{"sensor", m.power->sensor},

@@ -33,6 +33,9 @@ struct CategoryMeans {
 std::array<CategoryMeans, kCategoryCount> category_means(const telemetry::LatencySummary& s);
 // {"steps", "total_ms", "untimed_ms", "phases_ms": {"vision": ..., ...}}
 void to_json(nlohmann::json& j, const CategoryMeans& m);
+CategoryMeans category_from_json(const nlohmann::json& j);  // throws json::exception
+// {"all": CategoryMeans, "generation": ..., "window_boundary": ..., "buffered": ...}
+nlohmann::json latency_json(const std::array<CategoryMeans, kCategoryCount>& categories);
 
 // The whole-board channel of the preferred sensor over the replay, and at idle before it.
 struct PowerMeasurement {

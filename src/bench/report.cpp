@@ -175,8 +175,7 @@ nlohmann::json bench_json(const BenchInfo& info, const std::vector<ConfigSummary
   };
   nlohmann::json configs = nlohmann::json::array();
   for (const auto& s : rows) {
-    nlohmann::json latency = nlohmann::json::object();
-    for (size_t c = 0; c < kCategoryCount; ++c) latency[kCategoryNames[c]] = s.latency[c];
+    const nlohmann::json latency = latency_json(s.latency);
     configs.push_back(
         {{"config", configuration_label(s.config)},
          {"backbone", s.config.backbone.label},

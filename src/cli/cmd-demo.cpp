@@ -5,16 +5,15 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "bench/replay.h"
 #include "cli/commands.h"
 #include "cli/data-dir.h"
+#include "cli/driver-eval.h"
 #include "cli/model-options.h"
-#include "eval/driver-agent.h"
 #include "eval/episode-generator.h"
 #include "eval/evaluator.h"
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
-#include "telemetry/phase-stats.h"
+#include "report/html-report.h"
 #include "train/reference-model.h"
 
 namespace edgevln::cli {
@@ -32,23 +31,6 @@ struct DemoArgs {
 
 // The stop head shipped beside the backbone (data/README.md).
 constexpr const char* kShippedStopHead = "latte.gguf";
-
-void print_latency(const telemetry::LatencySummary& s) {
-  using telemetry::Phase;
-  const auto ms = [](const telemetry::Stats& x) { return x.mean * 1e3; };
-  const auto& a = s.all;
-  std::printf(
-      "latency per step (mean over %zu steps, ms): total %.2f | vision %.2f  prefill %.2f  decode "
-      "%.2f  prune %.2f  stop head %.3f\n",
-      a.steps, ms(a.total), ms(a.phases[static_cast<size_t>(Phase::kVision)]),
-      ms(a.phases[static_cast<size_t>(Phase::kPrefill)]),
-      ms(a.phases[static_cast<size_t>(Phase::kDecode)]),
-      ms(a.phases[static_cast<size_t>(Phase::kPrune)]),
-      ms(a.phases[static_cast<size_t>(Phase::kStopHead)]));
-  std::printf("per model call (%zu calls, ms): mean %.2f, p90 %.2f; window starts: mean %.2f\n",
-              s.generation.steps, ms(s.generation.total), s.generation.total.p90 * 1e3,
-              ms(s.window_boundary.total));
-}
 
 }  // namespace
 
@@ -109,15 +91,11 @@ void add_demo_command(CLI::App& app) {
     o.agent_config = backbone_record(model, backbone);
     o.write_maps = true;
     o.camera = train::reference_camera();
-    telemetry::PhaseAggregator latency;
-    const auto summary = eval::run_eval(
-        o,
-        eval::driver_agent_factory(driver, [&latency](const eval::Episode&, const StepResult& s) {
-          latency.add(bench::step_record(s));
-        }));
-    eval::print_summary_table(stdout, summary);
-    if (!latency.records().empty()) print_latency(latency.summary());
+    run_driver_eval(o, driver);
     std::printf("results and maps: %s\n", o.out_dir.c_str());
+    const std::string report_path = o.out_dir + "/report.html";
+    report::write_report({o.out_dir}, report_path);
+    std::printf("report: %s\n", report_path.c_str());
   });
 }
 

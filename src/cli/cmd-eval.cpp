@@ -4,9 +4,10 @@
 #include <cstdio>
 
 #include "cli/commands.h"
+#include "cli/driver-eval.h"
 #include "cli/model-options.h"
+#include "cli/shard-options.h"
 #include "eval/baseline-agents.h"
-#include "eval/driver-agent.h"
 #include "eval/episode-generator.h"
 #include "eval/evaluator.h"
 #include "eval/recorder.h"
@@ -27,7 +28,7 @@ void add_eval_commands(CLI::App& app) {
   e->callback([episodes] { g_exit_status = eval::run_episodes_command(*episodes); });
 
   auto options = std::make_shared<eval::EvalOptions>();
-  auto shard = std::make_shared<std::string>("0/1");
+  auto shard = std::make_shared<ShardArgs>();
   auto* v =
       app.add_subcommand("eval", "Closed-loop evaluation, resumable, one JSON line per episode");
   v->add_option("--episodes", options->episodes_path, "VLN-CE episodes .json(.gz)")->required();
@@ -37,8 +38,7 @@ void add_eval_commands(CLI::App& app) {
   auto model = std::make_shared<ModelArgs>();
   add_model_options(v, *model, false);
   v->add_option("--out", options->out_dir, "results directory")->required();
-  v->add_option("--shard", *shard, "i/N: this run takes episodes k with k mod N == i")
-      ->capture_default_str();
+  add_shard_options(v, *shard);
   v->add_option("--limit", options->limit, "at most this many episodes (0 = all)");
   v->add_option("--seed", options->seed, "seed of the random agent")->capture_default_str();
   auto follower = std::make_shared<sim::FollowerConfig>();
@@ -52,7 +52,11 @@ void add_eval_commands(CLI::App& app) {
   v->add_flag("--maps", options->write_maps, "write a top-down map PNG per episode");
   add_camera_options(v, options->camera);
   v->callback([options, shard, model, follower, tolerance] {
-    eval::parse_shard(*shard, &options->shard_index, &options->shard_count);
+    apply_shard_options(*shard, options.get());
+    if (options->agent_name != "driver" && options->agent_name != "expert" &&
+        options->agent_name != "random" && options->agent_name != "forward")
+      throw Error("--agent: expected expert, random, forward or driver, got \"" +
+                  options->agent_name + "\"");
     if (tolerance->count() > 0 && options->agent_name != "expert")
       throw Error("--expert-tolerance applies to --agent expert only, not " + options->agent_name);
     if (options->agent_name != "driver" && !model->stop_head.empty())
@@ -68,7 +72,8 @@ void add_eval_commands(CLI::App& app) {
     std::fprintf(stderr, "decoding: %s\nstop head: %s\n",
                  decoding_summary(backbone.driver->options()).c_str(),
                  stop_head_summary(backbone.stop_head.get(), backbone.driver->options()).c_str());
-    g_exit_status = eval::run_eval_command(*options, eval::driver_agent_factory(*backbone.driver));
+    run_driver_eval(*options, *backbone.driver);
+    g_exit_status = 0;
   });
 
   auto dirs = std::make_shared<std::vector<std::string>>();
@@ -76,7 +81,12 @@ void add_eval_commands(CLI::App& app) {
   auto* m = app.add_subcommand("merge", "Combine shard result directories and print the summary");
   m->add_option("dirs", *dirs, "result directories")->required();
   m->add_option("--out", *merged, "write the merged results here");
-  m->callback([dirs, merged] { g_exit_status = eval::run_merge_command(*dirs, *merged); });
+  auto complete = std::make_shared<bool>(false);
+  m->add_flag("--complete", *complete,
+              "fail, writing nothing, unless every shard of the split ran to its end");
+  m->callback([dirs, merged, complete] {
+    g_exit_status = eval::run_merge_command(*dirs, *merged, *complete);
+  });
 
   auto a = std::make_shared<std::string>(), b = std::make_shared<std::string>();
   auto* c = app.add_subcommand("compare", "Episodes one run solved and the other did not");
@@ -89,7 +99,7 @@ void add_eval_commands(CLI::App& app) {
       app.add_subcommand("record", "Record one episode as a frame directory (RGB, depth, poses)");
   r->add_option("--episodes", record->episodes_path, "episodes file")->required();
   r->add_option("--episode-id", record->episode_id, "episode to record")->required();
-  r->add_option("--agent", record->agent_name, "agent that drives the recording")
+  r->add_option("--agent", record->agent_name, "expert | random | forward: the agent that drives")
       ->capture_default_str();
   r->add_option("--out", record->out_dir, "frame directory")->required();
   r->add_option("--max-frames", record->max_frames, "stop recording after this many frames")

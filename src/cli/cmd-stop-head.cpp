@@ -7,6 +7,7 @@
 
 #include "cli/commands.h"
 #include "cli/model-options.h"
+#include "cli/shard-options.h"
 #include "common/atomic-file.h"
 #include "common/sha256.h"
 #include "eval/evaluator.h"
@@ -29,7 +30,7 @@ void add_collect_command(CLI::App* parent) {
       "Closed-loop rollouts of the frozen backbone recording the heads' inputs and labels");
   auto model = std::make_shared<ModelArgs>();
   auto options = std::make_shared<stop::CollectOptions>();
-  auto shard = std::make_shared<std::string>("0/1");
+  auto shard = std::make_shared<ShardArgs>();
   add_model_options(cmd, *model, true);
   cmd->add_option("--episodes", options->run.episodes_path, "VLN-CE episodes .json(.gz)")
       ->required();
@@ -40,12 +41,11 @@ void add_collect_command(CLI::App* parent) {
       ->capture_default_str();
   cmd->add_option("--out", options->run.out_dir, "collection directory (a rerun resumes)")
       ->required();
-  cmd->add_option("--shard", *shard, "i/N: this run takes episodes k with k mod N == i")
-      ->capture_default_str();
+  add_shard_options(cmd, *shard);
   cmd->add_option("--limit", options->run.limit, "at most this many episodes (0 = all)");
   add_camera_options(cmd, options->run.camera);
   cmd->callback([model, options, shard] {
-    eval::parse_shard(*shard, &options->run.shard_index, &options->run.shard_count);
+    apply_shard_options(*shard, &options->run);
     if (!model->stop_head.empty())
       throw Error("--stop-head: a collection runs the backbone without a head");
     const model::GgufFile llm_file(model->model);

@@ -20,6 +20,7 @@ void add_train_backbone_command(CLI::App& app);
 void add_whiten_vision_command(CLI::App& app);
 void add_train_vision_command(CLI::App& app);
 void add_stop_head_command(CLI::App& app);  // collect, train, tune, replay, init
+void add_report_command(CLI::App& app);
 
 // Set by a command whose run found problems it already reported (exit status 1).
 extern int g_exit_status;

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   edgevln::cli::add_whiten_vision_command(app);
   edgevln::cli::add_train_vision_command(app);
   edgevln::cli::add_stop_head_command(app);
+  edgevln::cli::add_report_command(app);
 
   try {
     app.parse(argc, argv);

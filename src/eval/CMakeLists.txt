@@ -10,4 +10,5 @@ target_sources(edgevln PRIVATE
   metrics.cpp
   progress-bar.cpp
   recorder.cpp
-  results.cpp)
+  results.cpp
+  shard.cpp)

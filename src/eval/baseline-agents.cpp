@@ -83,7 +83,8 @@ std::unique_ptr<Agent> make_baseline_agent(const std::string& name, uint64_t see
   if (name == "expert") return make_expert_agent(expert);
   if (name == "random") return make_random_agent(seed);
   if (name == "forward") return make_forward_agent();
-  throw Error("--agent: expected expert, random, forward or driver, got \"" + name + "\"");
+  throw Error("--agent: expected a baseline agent (expert, random or forward), got \"" + name +
+              "\"");
 }
 
 }  // namespace edgevln::eval

@@ -31,16 +31,13 @@ json run_record(const EvalOptions& o, int expected) {
       {"camera",
        {{"width", o.camera.width}, {"height", o.camera.height}, {"hfov_deg", o.camera.hfov_deg}}},
       {"expected", expected}};
+  // Only when not the default, so run files written before scene shards existed still resume.
+  if (o.shard_by != ShardBy::episode) record["shard_by"] = shard_by_name(o.shard_by);
   if (!o.agent_config.is_null()) record["agent_config"] = o.agent_config;
   return record;
 }
 
 }  // namespace
-
-std::string shard_suffix(int index, int count) {
-  if (count == 1) return "";
-  return "-shard-" + std::to_string(index) + "-of-" + std::to_string(count);
-}
 
 void check_or_write_run_file(const std::string& path, const json& now) {
   if (file_exists(path)) {
@@ -62,34 +59,11 @@ void check_or_write_run_file(const std::string& path, const json& now) {
   write_maybe_gzip(path, now.dump(2) + "\n");
 }
 
-void parse_shard(const std::string& text, int* index, int* count) {
-  const size_t slash = text.find('/');
-  bool ok = slash != std::string::npos && slash > 0 && slash + 1 < text.size();
-  int i = 0, n = 0;
-  if (ok) {
-    try {
-      size_t used = 0;
-      i = std::stoi(text.substr(0, slash), &used);
-      ok = used == slash;
-      n = std::stoi(text.substr(slash + 1), &used);
-      ok = ok && used == text.size() - slash - 1;
-    } catch (const std::exception&) {
-      ok = false;
-    }
-  }
-  if (!ok || n < 1 || i < 0 || i >= n)
-    throw Error("--shard: expected i/N with 0 <= i < N, got \"" + text + "\"");
-  *index = i;
-  *count = n;
-}
-
-std::vector<size_t> shard_positions(size_t count, int index, int shards, int limit) {
-  std::vector<size_t> out;
-  for (size_t k = static_cast<size_t>(index); k < count; k += static_cast<size_t>(shards)) {
-    if (limit > 0 && static_cast<int>(out.size()) >= limit) break;
-    out.push_back(k);
-  }
-  return out;
+std::vector<size_t> shard_positions_of(const EpisodeSet& set, const EvalOptions& o) {
+  std::vector<std::string> scenes;
+  scenes.reserve(set.episodes.size());
+  for (const Episode& e : set.episodes) scenes.push_back(e.scene_id);
+  return shard_positions(scenes, o.shard_index, o.shard_count, o.shard_by, o.limit);
 }
 
 AgentFactory baseline_agent_factory(const std::string& name, uint64_t seed,
@@ -194,11 +168,8 @@ EpisodeRun run_episode(const Episode& ep, const std::vector<Point3>& gt_location
 
 EvalSummary run_eval(const EvalOptions& o, const AgentFactory& make_agent) {
   if (o.out_dir.empty()) throw Error("--out: expected an output directory");
-  if (o.shard_count < 1 || o.shard_index < 0 || o.shard_index >= o.shard_count)
-    throw Error("--shard: expected 0 <= i < N");
   const EpisodeSet set = read_episodes(o.episodes_path);
-  const std::vector<size_t> mine =
-      shard_positions(set.episodes.size(), o.shard_index, o.shard_count, o.limit);
+  const std::vector<size_t> mine = shard_positions_of(set, o);
   require_renderable_scenes(set, mine, o.episodes_path);
   bool have_gt = false;
   const GroundTruthMap gt = load_ground_truth(o, &have_gt);

@@ -3,11 +3,11 @@
 //
 // Output directory: results.jsonl, summary.json and run.json, or with --shard i/N
 // results-shard-i-of-N.jsonl, summary-shard-i-of-N.json and run-shard-i-of-N.json (so shards
-// may share a directory); maps/<episode_id>.png with --maps.
+// may share a directory); maps/<episode_id>.png with --maps; latency.json (per-phase step
+// times of the episodes this invocation ran) for the driver.
 // Resumable: every line is appended and fsynced when its episode ends; a rerun with the same
 // arguments reads the completed episode ids back (a truncated last line from a killed run is
-// cut off) and runs only the rest. Shard i of N holds the episodes at positions k of the
-// episodes file with k mod N == i; --limit then keeps the first N of the shard.
+// cut off) and runs only the rest. Which episodes a shard holds: eval/shard.h.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +18,7 @@
 #include "eval/agent.h"
 #include "eval/episode.h"
 #include "eval/results.h"
+#include "eval/shard.h"
 #include "sim/camera.h"
 #include "sim/shortest-path-follower.h"
 
@@ -30,6 +31,7 @@ struct EvalOptions {
   std::string agent_name = "expert";
   std::string out_dir;
   int shard_index = 0, shard_count = 1;
+  ShardBy shard_by = ShardBy::episode;
   int limit = 0;  // 0: all episodes of the shard
   bool write_maps = false;
   int max_steps = 500;
@@ -42,19 +44,13 @@ struct EvalOptions {
   nlohmann::json agent_config;
 };
 
-// "i/N" -> (i, N), 0 <= i < N; throws Error otherwise.
-void parse_shard(const std::string& text, int* index, int* count);
-// Positions in the episodes file of a shard (k mod N == i), limited.
-std::vector<size_t> shard_positions(size_t episode_count, int shard_index, int shard_count,
-                                    int limit);
-
 // Factory for "expert" (with `expert`'s settings) | "random" (seeded with `seed`) | "forward".
 AgentFactory baseline_agent_factory(const std::string& name, uint64_t seed,
                                     const sim::FollowerConfig& expert = {});
 
 // The pieces of run_eval that other closed-loop runs (stop-head collection) share:
-// "" for one shard, else "-shard-i-of-N" (the suffix of a shard's file names).
-std::string shard_suffix(int index, int count);
+// the positions in `set` of the options' shard, limited.
+std::vector<size_t> shard_positions_of(const EpisodeSet& set, const EvalOptions& options);
 // A rerun must use the arguments of the run it resumes: writes `record` to `path`, or checks
 // that the one there holds the same values.
 void check_or_write_run_file(const std::string& path, const nlohmann::json& record);

@@ -8,15 +8,10 @@
 #include <cstdio>
 #include <cstring>
 
+#include "common/strings.h"
 #include "edgevln/edgevln.h"
 
 namespace edgevln::eval {
-namespace {
-bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() &&
-         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-}  // namespace
 
 std::string read_maybe_gzip(const std::string& path) {
   gzFile f = gzopen(path.c_str(), "rb");  // zlib reads plain files transparently

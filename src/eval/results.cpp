@@ -15,6 +15,7 @@
 #include "common/append-file.h"
 #include "edgevln/edgevln.h"
 #include "eval/gzip-file.h"
+#include "eval/shard.h"
 
 namespace edgevln::eval {
 namespace {
@@ -205,31 +206,70 @@ std::vector<std::string> result_files_in(const std::string& p) {
 }
 
 namespace {
-int expected_from_run_files(const std::vector<std::string>& dirs) {
-  // Each shard's run.json records its expected count; the sum is the merged run's.
-  int total = 0;
+// What the shards' run files record: each its expected count (the sum is the merged run's)
+// and its shard "i/N". `readable` is false when a directory or run file could not be read.
+struct RunFiles {
+  int expected = 0;
+  bool readable = true;
+  std::set<std::string> shards;
+};
+
+RunFiles read_run_files(const std::vector<std::string>& dirs) {
+  RunFiles out;
   for (const std::string& d : dirs) {
-    if (!is_directory(d)) return 0;
-    DIR* dir = ::opendir(d.c_str());
-    if (!dir) return 0;
+    DIR* dir = is_directory(d) ? ::opendir(d.c_str()) : nullptr;
+    if (!dir) {
+      out.readable = false;
+      continue;
+    }
     while (dirent* e = ::readdir(dir)) {
       const std::string name = e->d_name;
       if (name.rfind("run", 0) != 0 || name.find(".json") == std::string::npos) continue;
       try {
         const json j = json::parse(read_plain(d + "/" + name));
-        total += j.value("expected", 0);
+        out.expected += j.value("expected", 0);
+        out.shards.insert(j.value("shard", "0/1"));
       } catch (const std::exception&) {
-        ::closedir(dir);
-        return 0;
+        out.readable = false;
       }
     }
     ::closedir(dir);
   }
-  return total;
+  if (!out.readable) out.expected = 0;
+  return out;
+}
+
+// Throws unless the run files name every shard of one split and the results hold all their
+// episodes.
+void require_complete(const std::vector<std::string>& dirs, const RunFiles& runs,
+                      const EvalSummary& summary) {
+  const std::string where = "merge " + dirs.front() + (dirs.size() > 1 ? " ..." : "");
+  if (!runs.readable || runs.shards.empty())
+    throw Error(where + ": --complete: no readable run file (run.json or run-shard-i-of-N.json)");
+  int count = 0;
+  std::set<int> indices;
+  for (const std::string& shard : runs.shards) {
+    int i = 0, n = 0;
+    parse_shard(shard, &i, &n);
+    if (count != 0 && n != count)
+      throw Error(where + ": --complete: the run files are shards of " + std::to_string(count) +
+                  " and of " + std::to_string(n) + " (two different splits)");
+    count = n;
+    indices.insert(i);
+  }
+  for (int i = 0; i < count; ++i)
+    if (!indices.count(i))
+      throw Error(where + ": --complete: shard " + std::to_string(i) + "/" + std::to_string(count) +
+                  " has no run file (never started?)");
+  if (summary.episodes != summary.expected)
+    throw Error(where + ": --complete: " + std::to_string(summary.episodes) + " of " +
+                std::to_string(summary.expected) +
+                " episodes have results; rerun the unfinished shards (they resume)");
 }
 }  // namespace
 
-MergeReport merge_runs(const std::vector<std::string>& dirs, const std::string& out_dir) {
+MergeReport merge_runs(const std::vector<std::string>& dirs, const std::string& out_dir,
+                       bool complete) {
   if (dirs.empty()) throw Error("merge: expected at least one results directory");
   MergeReport rep;
   std::set<int64_t> seen;
@@ -245,7 +285,9 @@ MergeReport merge_runs(const std::vector<std::string>& dirs, const std::string& 
   std::sort(
       rep.results.begin(), rep.results.end(),
       [](const EpisodeResult& a, const EpisodeResult& b) { return a.episode_id < b.episode_id; });
-  rep.summary = summarize(rep.results, expected_from_run_files(dirs));
+  const RunFiles runs = read_run_files(dirs);
+  rep.summary = summarize(rep.results, runs.expected);
+  if (complete) require_complete(dirs, runs, rep.summary);
   if (!out_dir.empty()) {
     make_directories(out_dir);
     std::string all;
@@ -256,8 +298,9 @@ MergeReport merge_runs(const std::vector<std::string>& dirs, const std::string& 
   return rep;
 }
 
-int run_merge_command(const std::vector<std::string>& dirs, const std::string& out_dir) {
-  const MergeReport rep = merge_runs(dirs, out_dir);
+int run_merge_command(const std::vector<std::string>& dirs, const std::string& out_dir,
+                      bool complete) {
+  const MergeReport rep = merge_runs(dirs, out_dir, complete);
   if (rep.duplicates > 0)
     std::fprintf(stderr, "merge: %d duplicate episode(s) ignored (first directory wins)\n",
                  rep.duplicates);

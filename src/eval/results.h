@@ -60,14 +60,18 @@ std::vector<std::string> result_files_in(const std::string& dir_or_file);
 
 // `edgevln merge DIR...`: the union of the shards' results (an episode found twice is kept
 // once, first directory wins, and counted in `duplicates`). With out_dir it also writes
-// out_dir/results.jsonl and out_dir/summary.json.
+// out_dir/results.jsonl and out_dir/summary.json. With `complete` it first requires the run
+// files to name every shard of one split and the results to hold all their episodes, and
+// throws (writing nothing) otherwise.
 struct MergeReport {
   std::vector<EpisodeResult> results;
   EvalSummary summary;
   int duplicates = 0;
 };
-MergeReport merge_runs(const std::vector<std::string>& dirs, const std::string& out_dir = "");
-int run_merge_command(const std::vector<std::string>& dirs, const std::string& out_dir = "");
+MergeReport merge_runs(const std::vector<std::string>& dirs, const std::string& out_dir = "",
+                       bool complete = false);
+int run_merge_command(const std::vector<std::string>& dirs, const std::string& out_dir = "",
+                      bool complete = false);
 
 // `edgevln compare A B`: episodes one run solved and the other did not, how many took the same
 // actions, and whether the success rates differ by more than chance.

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/splitmix64.h"
+#include "common/strings.h"
 #include "gguf.h"
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
@@ -175,11 +176,6 @@ VisionConfig vision_config(const VisionShape& s) {
   c.projection_dim = s.projector_dim;
   c.pooled_grid = c.default_pooled_grid();
   return c;
-}
-
-bool ends_with(const std::string& text, const std::string& suffix) {
-  return text.size() >= suffix.size() &&
-         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // Local heads. Qwen2 rotates query and key dimension pairs (i, i + d/2) of a head by

@@ -6,15 +6,12 @@
 #include <cstdio>
 #include <memory>
 
+#include "common/strings.h"
 #include "model/gguf-file.h"
 
 namespace edgevln::quant {
 
 namespace {
-
-bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
 
 ImportanceMatrix load_gguf(const std::string& path) {
   model::GgufFile file(path);

@@ -97,15 +97,15 @@ int run_collect(const CollectOptions& o, Driver& driver, const LanguageModel& ll
   if (llm.tap_layers() != meta.tap_layers)
     throw Error("stop-head collect: the LLM taps other layers than the collection records");
   const eval::EpisodeSet set = eval::read_episodes(run.episodes_path);
-  const std::vector<size_t> mine =
-      eval::shard_positions(set.episodes.size(), run.shard_index, run.shard_count, run.limit);
+  const std::vector<size_t> mine = eval::shard_positions_of(set, run);
   eval::require_renderable_scenes(set, mine, run.episodes_path);
   bool have_gt = false;
   const eval::GroundTruthMap gt = eval::load_ground_truth(run, &have_gt);
 
   meta.source = o.source;
   meta.episodes = run.episodes_path;
-  meta.shard = std::to_string(run.shard_index) + "/" + std::to_string(run.shard_count);
+  meta.shard = std::to_string(run.shard_index) + "/" + std::to_string(run.shard_count) +
+               (run.shard_by == eval::ShardBy::episode ? "" : " by scene");
   meta.limit = run.limit;
   // What the caller put in meta.run (the runtime: threads, context, ...) and what is known here.
   meta.run["max_steps"] = run.max_steps;

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -19,6 +20,7 @@
 #include "eval/instruction-generator.h"
 #include "eval/recorder.h"
 #include "eval/results.h"
+#include "eval/shard.h"
 #include "sim/scene.h"
 
 namespace edgevln::eval {
@@ -245,8 +247,12 @@ TEST_F(Episodes, ShardsCoverEverythingOnceAndMerge) {
   EXPECT_THROW(parse_shard("3/3", &i, &n), Error);
   EXPECT_THROW(parse_shard("a/3", &i, &n), Error);
   std::vector<int> seen(100, 0);
+  const std::vector<std::string> scenes(100, "edgevln/house_1000");
   for (int s = 0; s < 7; ++s)
-    for (size_t k : shard_positions(100, s, 7, 0)) ++seen[k];
+    for (size_t k : shard_positions(scenes, s, 7, ShardBy::episode, 0)) {
+      EXPECT_EQ(k % 7, static_cast<size_t>(s));
+      ++seen[k];
+    }
   for (int c : seen) EXPECT_EQ(c, 1);
 
   std::vector<std::string> dirs;
@@ -289,6 +295,127 @@ TEST_F(Episodes, ShardsCoverEverythingOnceAndMerge) {
   EXPECT_EQ(same.same_actions, 12);
   EXPECT_TRUE(same.only_a.empty() && same.only_b.empty());
   EXPECT_EQ(same.mcnemar_p, 1);
+}
+
+TEST(Shards, ByScenePutsEachSceneInOneShardAndBalancesTheCounts) {
+  // 11 scenes of 1-9 episodes, interleaved as a real file may hold them.
+  std::vector<std::string> scenes;
+  for (int round = 0; round < 9; ++round)
+    for (int s = 0; s < 11; ++s)
+      if (round < 1 + (s * 7) % 9) scenes.push_back("edgevln/house_" + std::to_string(1000 + s));
+  std::vector<int> owner(scenes.size(), -1);
+  std::vector<size_t> sizes;
+  for (int shard = 0; shard < 4; ++shard) {
+    const auto mine = shard_positions(scenes, shard, 4, ShardBy::scene, 0);
+    EXPECT_TRUE(std::is_sorted(mine.begin(), mine.end())) << "a shard keeps file order";
+    for (size_t k : mine) {
+      EXPECT_EQ(owner[k], -1) << "position " << k << " in two shards";
+      owner[k] = shard;
+    }
+    sizes.push_back(mine.size());
+    const auto limited = shard_positions(scenes, shard, 4, ShardBy::scene, 2);
+    EXPECT_EQ(limited, std::vector<size_t>(mine.begin(), mine.begin() + 2));
+  }
+  std::map<std::string, std::set<int>> shards_of_scene;
+  for (size_t k = 0; k < scenes.size(); ++k) {
+    EXPECT_GE(owner[k], 0) << "position " << k << " in no shard";
+    shards_of_scene[scenes[k]].insert(owner[k]);
+  }
+  for (const auto& [scene, shards] : shards_of_scene)
+    EXPECT_EQ(shards.size(), 1u) << scene << " is split";
+  // Greedy by size: no shard exceeds another by more than the largest scene (9 episodes).
+  EXPECT_LE(
+      *std::max_element(sizes.begin(), sizes.end()) - *std::min_element(sizes.begin(), sizes.end()),
+      9u);
+  // More shards than scenes: the extra shards are empty, not an error.
+  EXPECT_TRUE(shard_positions({"a", "a", "b"}, 2, 3, ShardBy::scene, 0).empty());
+  EXPECT_THROW(shard_positions(scenes, 4, 4, ShardBy::scene, 0), Error);
+  EXPECT_EQ(parse_shard_by("scene"), ShardBy::scene);
+  EXPECT_THROW(parse_shard_by("house"), Error);
+}
+
+TEST(Shards, AutoReadsSlurmsEnvironment) {
+  const auto env = [](std::map<std::string, std::string> vars) {
+    return [vars](const char* name) -> const char* {
+      const auto it = vars.find(name);
+      return it == vars.end() ? nullptr : it->second.c_str();
+    };
+  };
+  int i = -1, n = -1;
+  parse_shard("auto", &i, &n, env({{"SLURM_ARRAY_TASK_ID", "2"}, {"SLURM_ARRAY_TASK_COUNT", "4"}}));
+  EXPECT_EQ(std::make_pair(i, n), std::make_pair(2, 4));
+  // A task resubmitted alone sees a count of 1; auto/N keeps it one of N.
+  parse_shard("auto/4", &i, &n,
+              env({{"SLURM_ARRAY_TASK_ID", "3"}, {"SLURM_ARRAY_TASK_COUNT", "1"}}));
+  EXPECT_EQ(std::make_pair(i, n), std::make_pair(3, 4));
+  parse_shard("auto", &i, &n, env({{"SLURM_PROCID", "1"}, {"SLURM_NTASKS", "3"}}));
+  EXPECT_EQ(std::make_pair(i, n), std::make_pair(1, 3));
+  // The array's variables win over srun's inside an array task.
+  parse_shard("auto", &i, &n,
+              env({{"SLURM_ARRAY_TASK_ID", "0"},
+                   {"SLURM_ARRAY_TASK_COUNT", "2"},
+                   {"SLURM_PROCID", "5"},
+                   {"SLURM_NTASKS", "8"}}));
+  EXPECT_EQ(std::make_pair(i, n), std::make_pair(0, 2));
+  const auto message = [&](const std::string& text, std::map<std::string, std::string> vars) {
+    try {
+      parse_shard(text, &i, &n, env(vars));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("auto", {}).find("no Slurm task"), std::string::npos);
+  EXPECT_NE(message("auto", {{"SLURM_PROCID", "0"}}).find("give --shard auto/N"),
+            std::string::npos);
+  EXPECT_NE(message("auto", {{"SLURM_ARRAY_TASK_ID", "4"}, {"SLURM_ARRAY_TASK_COUNT", "4"}})
+                .find("number array tasks from 0"),
+            std::string::npos);
+  EXPECT_NE(message("auto", {{"SLURM_ARRAY_TASK_ID", "x1"}}).find("expected a whole number"),
+            std::string::npos);
+  EXPECT_NE(message("auto/0", {{"SLURM_ARRAY_TASK_ID", "0"}}).find("auto/N"), std::string::npos);
+  for (const char* bad : {"3/3", "a/3", "1/", "/3", "-1/3", "1/3/4", ""})
+    EXPECT_NE(message(bad, {}).find("expected i/N"), std::string::npos) << bad;
+}
+
+TEST_F(Episodes, MergeCompleteRefusesAMissingOrUnfinishedShard) {
+  const std::string dir = scratch_dir("complete");
+  for (int s : {0, 2}) {
+    EvalOptions o = options(dir);
+    o.shard_index = s;
+    o.shard_count = 3;
+    run_eval(o, baseline_agent_factory("forward", 0));
+  }
+  const auto refusal = [&](const std::string& out) {
+    try {
+      merge_runs({dir}, out, true);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string out = dir + "/merged";
+  EXPECT_NE(refusal(out).find("shard 1/3 has no run file"), std::string::npos);
+  EXPECT_FALSE(file_exists(out + "/results.jsonl")) << "a refused merge writes nothing";
+  EvalOptions o = options(dir);
+  o.shard_index = 1;
+  o.shard_count = 3;
+  run_eval(o, baseline_agent_factory("forward", 0));
+  // Cut shard 1 back to one finished episode: its run file expects four.
+  const std::string shard1 = dir + "/results-shard-1-of-3.jsonl";
+  const std::string text = read_maybe_gzip(shard1);
+  write_maybe_gzip(shard1, text.substr(0, text.find('\n') + 1));
+  EXPECT_NE(refusal(out).find("9 of 12 episodes have results"), std::string::npos);
+  EXPECT_FALSE(file_exists(out + "/results.jsonl"));
+  run_eval(o, baseline_agent_factory("forward", 0));  // resumes the shard
+  EXPECT_EQ(merge_runs({dir}, out, true).results.size(), 12u);
+  EXPECT_TRUE(file_exists(out + "/results.jsonl"));
+  // Two splits of the same episodes in one directory are not one run.
+  EvalOptions other = options(dir);
+  other.shard_index = 0;
+  other.shard_count = 2;
+  run_eval(other, baseline_agent_factory("forward", 0));
+  EXPECT_NE(refusal("").find("two different splits"), std::string::npos);
 }
 
 TEST(CompareRuns, ExactMcNemarIsTheTwoSidedBinomialTail) {

@@ -32,6 +32,44 @@ def check(condition, message):
         sys.exit("FAIL: " + message)
 
 
+def check_shards_as_eval(hc, args):
+    """The client's shards are `edgevln eval`'s: by scene over 40 generated episodes (11
+    scenes), each shard's episodes as the forward agent's run of that shard records them; and
+    --shard auto reads Slurm's variables as eval does."""
+    import gzip
+    episodes_path = os.path.join(args.work, "shards.json.gz")
+    subprocess.run([args.edgevln, "episodes", "--split", "val_unseen", "--count", "40",
+                    "--out", episodes_path], check=True, capture_output=True)
+    episodes = [type("Episode", (), e) for e in json.load(gzip.open(episodes_path))["episodes"]]
+    out = os.path.join(args.work, "shards")
+    for by in ("scene", "episode"):
+        shutil.rmtree(out, ignore_errors=True)
+        for i in range(4):
+            subprocess.run([args.edgevln, "eval", "--episodes", episodes_path, "--agent", "forward",
+                            "--shard", f"{i}/4", "--shard-by", by, "--out", out],
+                           check=True, capture_output=True)
+            ran = [json.loads(line)["episode_id"]
+                   for line in open(os.path.join(out, f"results-shard-{i}-of-4.jsonl"))]
+            mine = [int(e.episode_id) for e in hc.shard_of(episodes, f"{i}/4", 0, by)]
+            check(ran == mine, f"shard {i}/4 by {by}: eval ran {ran}, the client takes {mine}")
+            if by == "scene":
+                scenes = {e.scene_id for e in episodes if int(e.episode_id) in ran}
+                others = {e.scene_id for e in episodes if int(e.episode_id) not in ran}
+                check(not scenes & others, f"shard {i}/4 by scene shares scenes {scenes & others}")
+    check(hc.parse_shard("auto", {"SLURM_ARRAY_TASK_ID": "2", "SLURM_ARRAY_TASK_COUNT": "4"})
+          == (2, 4), "auto from an array task")
+    check(hc.parse_shard("auto/8", {"SLURM_ARRAY_TASK_ID": "5", "SLURM_ARRAY_TASK_COUNT": "1"})
+          == (5, 8), "auto/N keeps N")
+    check(hc.parse_shard("auto", {"SLURM_PROCID": "1", "SLURM_NTASKS": "3"}) == (1, 3),
+          "auto from an srun task")
+    for bad in ("auto", "4/4", "a/2"):
+        try:
+            hc.parse_shard(bad, {})
+            check(False, f"--shard {bad} was accepted")
+        except SystemExit as e:
+            check("--shard" in str(e), f"--shard {bad}: {e}")
+
+
 def load_client(path):
     spec = importlib.util.spec_from_file_location("habitat_client", path)
     module = importlib.util.module_from_spec(spec)
@@ -227,6 +265,7 @@ def main():
                     hfov_deg=meta["hfov_deg"])
         ids = [json.loads(line)["episode_id"] for line in open(shard)]
         check(ids == [83], f"shard 1/2 of [82, 83, 84]: {ids}")
+        check_shards_as_eval(hc, args)
 
         # Errors name the request and carry the server's message.
         for call, status, words in (

@@ -9,7 +9,8 @@ sensor's pose and intrinsics, so the server prunes memory tokens as on the robot
 Needs, on the user's side: habitat-lab with a VLN-CE task registered (VLN-CE's or StreamVLN's
 `habitat_extensions`), the Matterport3D scenes and R2R-CE episodes, and numpy. The HTTP side
 uses only the standard library. It writes one JSON line per episode with the fields of
-`edgevln eval`'s results.jsonl, resumes from an existing --out file and supports --shard i/N.
+`edgevln eval`'s results.jsonl, resumes from an existing --out file and takes the shard as
+`edgevln eval` does (--shard i/N, auto or auto/N under Slurm, --shard-by episode | scene).
 
 Habitat is not available where EdgeVLN is built, so the Habitat calls (make_env, the agent
 state, get_metrics) are untested; the protocol and the episode loop are tested against the
@@ -161,15 +162,54 @@ def append_line(path, record):
         os.fsync(f.fileno())
 
 
-def shard_of(episodes, shard, limit):
-    """The episodes at positions k with k mod N == i, at most `limit` of them (0 = all)."""
-    try:
-        index, count = (int(v) for v in shard.split("/"))
-    except ValueError:
-        sys.exit(f"--shard: expected i/N, got {shard!r}")
-    if not 0 <= index < count:
-        sys.exit(f"--shard: expected i/N with 0 <= i < N, got {shard!r}")
-    mine = [e for k, e in enumerate(episodes) if k % count == index]
+def parse_shard(shard, environ=os.environ):
+    """--shard "i/N", "auto" or "auto/N" -> (i, N), as `edgevln eval` reads it: auto takes the
+    index from SLURM_ARRAY_TASK_ID (else SLURM_PROCID) and, unless N is given, the count from
+    SLURM_ARRAY_TASK_COUNT (else SLURM_NTASKS)."""
+    head, _, tail = shard.partition("/")
+    if head == "auto":
+        if tail and not (tail.isdigit() and int(tail) >= 1):
+            sys.exit(f"--shard: expected auto/N with N >= 1, got {shard!r}")
+        for index_var, count_var in (("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
+                                     ("SLURM_PROCID", "SLURM_NTASKS")):
+            if index_var in environ:
+                index, count = environ[index_var], tail or environ.get(count_var, "")
+                break
+        else:
+            sys.exit(f"--shard {shard}: no Slurm task in the environment (neither "
+                     "SLURM_ARRAY_TASK_ID nor SLURM_PROCID is set); outside Slurm give --shard i/N")
+        if not count:
+            sys.exit(f"--shard {shard}: {index_var} is set but the task count is not; "
+                     "give --shard auto/N")
+    else:
+        index, count = head, tail
+    if not (index.isdigit() and count.isdigit() and 0 <= int(index) < int(count)):
+        sys.exit(f"--shard: expected i/N with 0 <= i < N, auto or auto/N, got {shard!r}"
+                 + (f" (index {index}, count {count})" if head == "auto" else ""))
+    return int(index), int(count)
+
+
+def shard_of(episodes, shard, limit, by="episode"):
+    """The shard's episodes in their order, at most `limit` of them (0 = all). By episode:
+    positions k with k mod N == i. By scene, as `edgevln eval --shard-by scene`: every scene's
+    episodes in one shard, scenes by episode count (most first, ties by first appearance), each
+    to the shard with the fewest episodes so far (ties: the lowest index)."""
+    index, count = parse_shard(shard)
+    if by == "episode":
+        mine = [e for k, e in enumerate(episodes) if k % count == index]
+    elif by == "scene":
+        first, sizes = {}, {}
+        for k, e in enumerate(episodes):
+            first.setdefault(e.scene_id, k)
+            sizes[e.scene_id] = sizes.get(e.scene_id, 0) + 1
+        load, owner = [0] * count, {}
+        for scene in sorted(sizes, key=lambda s: (-sizes[s], first[s])):
+            lightest = load.index(min(load))
+            owner[scene] = lightest
+            load[lightest] += sizes[scene]
+        mine = [e for e in episodes if owner[e.scene_id] == index]
+    else:
+        sys.exit(f"--shard-by: expected episode | scene, got {by!r}")
     return mine[:limit] if limit > 0 else mine
 
 
@@ -238,9 +278,9 @@ def result_record(episode, actions, metrics, wall_s):
 
 
 def evaluate(env, client, out_path, shard="0/1", limit=0, max_steps=500, hfov_deg=79.0,
-             depth_to_metres=lambda d: d, sensor="rgb"):
+             depth_to_metres=lambda d: d, sensor="rgb", shard_by="episode"):
     """Every episode of the shard not yet in `out_path`, one results line each."""
-    mine = shard_of(list(env.episodes), shard, limit)
+    mine = shard_of(list(env.episodes), shard, limit, shard_by)
     done = completed_ids(out_path)
     todo = [e for e in mine if int(e.episode_id) not in done]
     env.episode_iterator = iter(todo)
@@ -279,7 +319,11 @@ def parse_args(argv=None):
     p.add_argument("--token", default=os.environ.get("EDGEVLN_TOKEN"),
                    help="the server's --token (default: $EDGEVLN_TOKEN)")
     p.add_argument("--out", required=True, help="results JSONL (appended; resumes)")
-    p.add_argument("--shard", default="0/1", help="i/N: episodes at positions k with k mod N == i")
+    p.add_argument("--shard", default="0/1",
+                   help="i/N: this run is shard i of N; auto: i and N from Slurm's environment; "
+                        "auto/N: only i from there")
+    p.add_argument("--shard-by", default="episode", choices=("episode", "scene"),
+                   help="episode: positions k with k mod N == i; scene: whole scenes per shard")
     p.add_argument("--limit", type=int, default=0, help="at most this many episodes of the shard")
     p.add_argument("--max-steps", type=int, default=500)
     p.add_argument("--sensor", default="rgb", help="the RGB sensor's uuid (its pose is the camera's)")
@@ -301,7 +345,8 @@ def main():
         to_metres = lambda d: d  # noqa: E731
     try:
         evaluate(make_env(args.config), EdgeVlnClient(args.server, args.token, args.timeout),
-                 args.out, args.shard, args.limit, args.max_steps, args.hfov, to_metres, args.sensor)
+                 args.out, args.shard, args.limit, args.max_steps, args.hfov, to_metres, args.sensor,
+                 args.shard_by)
     except (ServerError, RuntimeError) as e:
         sys.exit(f"error: {e}")
 

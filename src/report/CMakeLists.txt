@@ -1,0 +1,4 @@
+target_sources(edgevln PRIVATE
+  html-report.cpp
+  run-reader.cpp
+  svg-chart.cpp)
