@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "common/file-kind.h"
 #include "stop/head-config.h"
 
 namespace edgevln::bench {
@@ -82,6 +83,7 @@ std::vector<Backbone> pair_backbones(const std::vector<std::string>& models,
 }
 
 std::vector<Backbone> read_backbone_list(const std::string& path) {
+  require_regular_input(path);
   std::ifstream in(path);
   if (!in) throw Error(path + ": cannot open backbone list");
   const fs::path base = fs::path(path).parent_path();

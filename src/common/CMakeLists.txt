@@ -1,1 +1,2 @@
-target_sources(edgevln PRIVATE actions.cpp append-file.cpp atomic-file.cpp backend-log.cpp npy.cpp sha256.cpp)
+target_sources(edgevln PRIVATE actions.cpp append-file.cpp atomic-file.cpp backend-log.cpp file-kind.cpp npy.cpp thread-count.cpp
+                               sha256.cpp)

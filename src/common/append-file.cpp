@@ -8,10 +8,12 @@
 #include <cstring>
 
 #include "common/atomic-file.h"
+#include "common/file-kind.h"
 
 namespace edgevln {
 
 void append_durably(const std::string& path, const void* data, size_t size) {
+  require_regular_input(path);
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
   if (fd < 0) throw Error(path + ": cannot open for appending (" + std::strerror(errno) + ")");
   const auto* bytes = static_cast<const char*>(data);

@@ -1,5 +1,6 @@
 #include "common/atomic-file.h"
 
+#include "common/file-kind.h"
 #include <edgevln/edgevln.h>
 #include <unistd.h>
 
@@ -20,6 +21,7 @@ std::string errno_text() {
 
 AtomicFile::AtomicFile(const std::string& path)
     : path_(path), temp_path_(path + ".partial." + std::to_string(getpid())) {
+  require_replaceable_output(path_);
   file_ = std::fopen(temp_path_.c_str(), "wb");
   if (!file_) throw Error(path_ + ": cannot create (" + errno_text() + ")");
 }
@@ -66,6 +68,7 @@ void AtomicFile::commit() {
 }
 
 std::string read_file(const std::string& path) {
+  require_regular_input(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot open for reading");
   std::ostringstream out;

@@ -1,5 +1,6 @@
 #include "common/sha256.h"
 
+#include "common/file-kind.h"
 #include <edgevln/edgevln.h>
 
 #include <array>
@@ -106,6 +107,7 @@ std::string sha256_hex(const void* data, size_t size) {
 }
 
 std::string sha256_file(const std::string& path) {
+  require_regular_input(path);
   FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw Error(path + ": cannot open to hash it");
   Sha256 sha;

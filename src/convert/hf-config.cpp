@@ -1,5 +1,6 @@
 #include "convert/hf-config.h"
 
+#include "common/file-kind.h"
 #include <edgevln/edgevln.h>
 
 #include <cstdio>
@@ -14,6 +15,7 @@ namespace edgevln::convert {
 namespace {
 
 json read_json(const fs::path& path) {
+  require_regular_input(path.string());
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw Error(path.string() + ": cannot open");
   std::string text;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "common/file-kind.h"
 #include "ggml.h"
 
 namespace fs = std::filesystem;
@@ -91,6 +92,7 @@ void convert_to_f32(StDtype dtype, const uint8_t* data, size_t count, float* out
 }
 
 SafetensorsFile::SafetensorsFile(const std::string& path) : path_(path) {
+  require_regular_input(path);
   file_ = std::fopen(path.c_str(), "rb");
   if (!file_) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
   std::error_code ec;
@@ -187,6 +189,7 @@ SafetensorsCheckpoint::SafetensorsCheckpoint(const std::string& dir) : dir_(dir)
     indexed_ = true;
     nlohmann::json index;
     try {
+      require_regular_input(index_path.string());
       std::FILE* f = std::fopen(index_path.c_str(), "rb");
       if (!f) throw Error("cannot open");
       std::string text;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <unordered_map>
@@ -24,6 +25,12 @@ double number(const json& v, const std::string& where) {
   if (!v.is_number())
     throw Error(where + ": expected a number, found " + std::string(v.type_name()));
   return v.get<double>();
+}
+
+double non_negative(const json& v, const std::string& where) {
+  const double x = number(v, where);
+  if (x < 0) throw Error(where + ": expected a value >= 0, found " + v.dump());
+  return x;
 }
 
 int64_t id_value(const json& v, const std::string& where) {
@@ -105,11 +112,16 @@ EpisodeSet read_episodes(const std::string& path) {
   const json& eps = field(root, "episodes", path);
   if (!eps.is_array()) throw Error(path + ": \"episodes\" must be an array");
   set.episodes.reserve(eps.size());
+  std::map<int64_t, size_t> first_with_id;  // an id names one episode: results are keyed by it
   for (size_t k = 0; k < eps.size(); ++k) {
     const json& e = eps[k];
     const std::string where = path + ": episodes[" + std::to_string(k) + "]";
     Episode ep;
     ep.episode_id = id_value(field(e, "episode_id", where), where + ".episode_id");
+    const auto [seen, fresh] = first_with_id.emplace(ep.episode_id, k);
+    if (!fresh)
+      throw Error(where + ".episode_id: " + std::to_string(ep.episode_id) + " is also episodes[" +
+                  std::to_string(seen->second) + "]'s; expected each id once");
     ep.trajectory_id = e.contains("trajectory_id")
                            ? id_value(e["trajectory_id"], where + ".trajectory_id")
                            : ep.episode_id;
@@ -124,7 +136,7 @@ EpisodeSet read_episodes(const std::string& path) {
     ep.goal_position =
         vec<3>(field(goals[0], "position", where + ".goals[0]"), where + ".goals[0].position");
     if (goals[0].contains("radius") && !goals[0]["radius"].is_null())
-      ep.goal_radius = number(goals[0]["radius"], where + ".goals[0].radius");
+      ep.goal_radius = non_negative(goals[0]["radius"], where + ".goals[0].radius");
     const json& ins = field(e, "instruction", where);
     const json& text = field(ins, "instruction_text", where + ".instruction");
     if (!text.is_string()) throw Error(where + ".instruction.instruction_text: expected a string");
@@ -132,12 +144,17 @@ EpisodeSet read_episodes(const std::string& path) {
     if (ins.contains("instruction_tokens") && ins["instruction_tokens"].is_array())
       for (const json& t : ins["instruction_tokens"])
         ep.instruction_tokens.push_back(static_cast<int>(number(t, where + ".instruction_tokens")));
-    if (e.contains("reference_path") && e["reference_path"].is_array())
-      for (const json& p : e["reference_path"])
+    if (e.contains("reference_path") && !e["reference_path"].is_null()) {
+      const json& path_points = e["reference_path"];
+      if (!path_points.is_array() || path_points.empty())
+        throw Error(where + ".reference_path: expected a non-empty array of points, found " +
+                    path_points.dump().substr(0, 80));
+      for (const json& p : path_points)
         ep.reference_path.push_back(vec<3>(p, where + ".reference_path"));
+    }
     if (e.contains("info") && e["info"].is_object() && e["info"].contains("geodesic_distance"))
       ep.geodesic_distance =
-          number(e["info"]["geodesic_distance"], where + ".info.geodesic_distance");
+          non_negative(e["info"]["geodesic_distance"], where + ".info.geodesic_distance");
     else
       throw Error(where + ": missing field \"info.geodesic_distance\" (needed for SPL)");
     set.episodes.push_back(std::move(ep));
@@ -196,7 +213,8 @@ GroundTruthMap read_ground_truth(const std::string& path) {
     if (v.contains("forward_steps"))
       gt.forward_steps = static_cast<int>(number(v["forward_steps"], where + ".forward_steps"));
     const json& locs = field(v, "locations", where);
-    if (!locs.is_array()) throw Error(where + ".locations: expected an array");
+    if (!locs.is_array() || locs.empty())
+      throw Error(where + ".locations: expected a non-empty array of points");
     for (const json& p : locs) gt.locations.push_back(vec<3>(p, where + ".locations"));
     out.emplace(id, std::move(gt));
   }

@@ -1,6 +1,7 @@
 #include "eval/evaluator.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -18,6 +19,12 @@ namespace edgevln::eval {
 namespace {
 
 using nlohmann::json;
+
+std::string point_text(const Point3& p) {
+  char text[96];
+  std::snprintf(text, sizeof text, "%.3f, %.3f, %.3f", p[0], p[1], p[2]);
+  return text;
+}
 
 json run_record(const EvalOptions& o, int expected) {
   json record = {
@@ -110,6 +117,11 @@ EpisodeRun run_episode(const Episode& ep, const std::vector<Point3>& gt_location
   start.position = ep.start_position;
   start.yaw = sim::quaternion_to_yaw(ep.start_rotation);
   env.reset(start, ep.goal_position);
+  if (!std::isfinite(env.distance_to_goal()))
+    throw Error(o.episodes_path + ": episode " + std::to_string(ep.episode_id) + " (" +
+                ep.scene_id + "): no path from start_position [" + point_text(ep.start_position) +
+                "] to the goal [" + point_text(ep.goal_position) +
+                "] on the scene's floor (outside the house, or walled off)");
   agent.reset({ep, env});
   EpisodeRun run;
   Trajectory traj;

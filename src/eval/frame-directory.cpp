@@ -1,14 +1,17 @@
 #include "eval/frame-directory.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include <edgevln/recorded-frames.h>
 
 #include "common/atomic-file.h"
+#include "common/file-kind.h"
 #include "vision/image-io.h"
 
 namespace edgevln::eval {
@@ -19,6 +22,16 @@ std::string frame_name(size_t index) {
   char name[32];
   std::snprintf(name, sizeof(name), "%06zu.png", index);
   return name;
+}
+
+// A number that fits a finite float, or an Error naming the field.
+float finite_number(const nlohmann::json& value, const std::string& where) {
+  if (!value.is_number())
+    throw Error(where + ": expected a number, found " + value.dump().substr(0, 40));
+  const double x = value.get<double>();
+  if (!std::isfinite(x) || std::abs(x) > std::numeric_limits<float>::max())
+    throw Error(where + ": expected a finite number, found " + value.dump());
+  return static_cast<float>(x);
 }
 
 nlohmann::json parse_json(const std::string& text, const std::string& what) {
@@ -35,12 +48,23 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
   if (!std::filesystem::is_directory(dir))
     throw Error(dir + ": not a frame directory (expected frames/, poses.jsonl, meta.json)");
   const std::string meta_path = dir + "/meta.json";
+  long long declared_count = -1;  // meta.json's frame_count, when it states one
   if (std::filesystem::exists(meta_path)) {
     const auto meta = parse_json(read_file(meta_path), meta_path);
+    if (!meta.is_object()) throw Error(meta_path + ": expected a JSON object");
+    if (meta.contains("instruction") && !meta["instruction"].is_string())
+      throw Error(meta_path + ": instruction: expected a string");
     instruction_ = meta.value("instruction", std::string());
+    if (meta.contains("frame_count")) {
+      if (!meta["frame_count"].is_number_unsigned())
+        throw Error(meta_path + ": frame_count: expected a whole number >= 0, found " +
+                    meta["frame_count"].dump());
+      declared_count = meta["frame_count"].get<long long>();
+    }
   }
   const std::string poses_path = dir + "/poses.jsonl";
   if (std::filesystem::exists(poses_path)) {
+    require_regular_input(poses_path);
     std::ifstream in(poses_path);
     std::string line;
     for (int number = 1; std::getline(in, line); ++number) {
@@ -53,13 +77,23 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
         const auto& m = j["camera_to_world"];
         if (!m.is_array() || m.size() != 16)
           throw Error(where + ": camera_to_world: expected 16 numbers (row-major 4x4)");
-        for (size_t i = 0; i < 16; ++i) frame.pose.m[i] = m[i].get<float>();
+        for (size_t i = 0; i < 16; ++i)
+          frame.pose.m[i] =
+              finite_number(m[i], where + ": camera_to_world[" + std::to_string(i) + "]");
         frame.has_pose = true;
       }
       if (j.contains("intrinsics")) {
         const auto& k = j["intrinsics"];
-        frame.intrinsics = {k.at("fx").get<float>(), k.at("fy").get<float>(),
-                            k.at("cx").get<float>(), k.at("cy").get<float>()};
+        const auto field = [&](const char* name) {
+          if (!k.is_object() || !k.contains(name))
+            throw Error(where + ": intrinsics: missing \"" + std::string(name) + "\"");
+          return finite_number(k[name], where + ": intrinsics." + name);
+        };
+        frame.intrinsics = {field("fx"), field("fy"), field("cx"), field("cy")};
+        if (!(frame.intrinsics.fx > 0) || !(frame.intrinsics.fy > 0))
+          throw Error(where + ": intrinsics: focal lengths fx " +
+                      std::to_string(frame.intrinsics.fx) + ", fy " +
+                      std::to_string(frame.intrinsics.fy) + ", expected > 0 pixels");
       }
       frames_.push_back(frame);
     }
@@ -68,6 +102,18 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
       frames_.push_back(Frame{});
   }
   if (frames_.empty()) throw Error(dir + ": no frames (expected frames/000000.png ...)");
+  if (declared_count >= 0 && static_cast<size_t>(declared_count) != frames_.size())
+    throw Error(meta_path + ": frame_count is " + std::to_string(declared_count) + ", but " +
+                (std::filesystem::exists(poses_path) ? poses_path : dir + "/frames") + " holds " +
+                std::to_string(frames_.size()) + " frames");
+  size_t on_disk = 0;
+  while (std::filesystem::is_regular_file(dir + "/frames/" + frame_name(on_disk))) ++on_disk;
+  if (on_disk < frames_.size())
+    throw Error(dir + "/frames/" + frame_name(on_disk) + ": missing (the directory lists " +
+                std::to_string(frames_.size()) + " frames)");
+  if (on_disk > frames_.size())
+    throw Error(poses_path + ": " + std::to_string(frames_.size()) + " poses for the " +
+                std::to_string(on_disk) + " frames in " + dir + "/frames");
 }
 
 Observation FrameDirectory::load(size_t index) const {

@@ -8,12 +8,14 @@
 #include <cstdio>
 #include <cstring>
 
+#include "common/file-kind.h"
 #include "common/strings.h"
 #include "edgevln/edgevln.h"
 
 namespace edgevln::eval {
 
 std::string read_maybe_gzip(const std::string& path) {
+  require_regular_input(path);
   gzFile f = gzopen(path.c_str(), "rb");  // zlib reads plain files transparently
   if (!f) throw Error(path + ": cannot open for reading (" + std::strerror(errno) + ")");
   std::string out;
@@ -34,6 +36,7 @@ std::string read_maybe_gzip(const std::string& path) {
 }
 
 void write_maybe_gzip(const std::string& path, const std::string& data) {
+  require_replaceable_output(path);
   const std::string tmp = path + ".tmp";
   if (ends_with(path, ".gz")) {
     gzFile f = gzopen(tmp.c_str(), "wb6");

@@ -13,6 +13,7 @@
 #include <set>
 
 #include "common/append-file.h"
+#include "common/file-kind.h"
 #include "edgevln/edgevln.h"
 #include "eval/gzip-file.h"
 #include "eval/shard.h"
@@ -27,6 +28,7 @@ double finite_or(double v, double fallback) {
 }
 
 std::string read_plain(const std::string& path) {
+  require_regular_input(path);
   FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
   std::string s;

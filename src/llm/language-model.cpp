@@ -8,9 +8,9 @@
 #include <cstring>
 #include <limits>
 #include <memory>
-#include <thread>
 
 #include "common/backend-log.h"
+#include "common/thread-count.h"
 #include "llama.h"
 #include "llm/restricted-head.h"
 #include "model/backbone-format.h"
@@ -146,9 +146,12 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
     : path_(path) {
   install_backend_log_filter();
   uint32_t n_layer = 0;
+  uint32_t n_ctx_train = 0;
   {
     model::GgufFile file(path);  // clear errors before llama.cpp sees the file
-    n_layer = model::read_llm_config(file).n_layer;
+    const model::LlmConfig config = model::read_llm_config(file);
+    n_layer = config.n_layer;
+    n_ctx_train = config.n_ctx_train;
   }
   for (size_t i = 0; i < options.tap_layers.size(); ++i) {
     const int layer = options.tap_layers[i];
@@ -163,6 +166,12 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   tap_layers_ = options.tap_layers;
   if (options.context < 16 || options.batch < 1)
     throw Error("language model: context must be >= 16 tokens and batch >= 1");
+  // Beyond it RoPE runs past what the model was trained on, and a huge value would only stall
+  // in the KV cache's allocation.
+  if (static_cast<uint32_t>(options.context) > n_ctx_train)
+    throw Error(path + ": --context " + std::to_string(options.context) +
+                " exceeds the model's trained context, qwen2.context_length = " +
+                std::to_string(n_ctx_train));
   llama_model_params mp = llama_model_default_params();
   mp.n_gpu_layers = runtime.gpu_layers;
   mp.use_extra_bufts = runtime.repack_weights;
@@ -180,9 +189,7 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   cp.n_batch = static_cast<uint32_t>(n_batch_);
   cp.n_ubatch = static_cast<uint32_t>(n_batch_);  // one ubatch per decode: tap rows stay put
   cp.n_seq_max = 1;
-  const int threads = runtime.threads > 0
-                          ? runtime.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = resolve_thread_count(runtime.threads);
   cp.n_threads = threads;
   cp.n_threads_batch = threads;
   cp.no_perf = true;

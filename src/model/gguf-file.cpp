@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "common/atomic-file.h"
+#include "common/file-kind.h"
 #include "gguf.h"
 
 namespace edgevln::model {
@@ -18,6 +19,7 @@ std::string shape_string(const std::vector<int64_t>& shape) {
 }
 
 GgufFile::GgufFile(const std::string& path) : path_(path) {
+  require_regular_input(path);
   std::ifstream probe(path, std::ios::binary);
   if (!probe) throw Error(path + ": cannot open (missing or unreadable)");
   char magic[4] = {};

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "common/file-kind.h"
 #include "common/strings.h"
 #include "model/gguf-file.h"
 
@@ -40,6 +41,7 @@ ImportanceMatrix load_gguf(const std::string& path) {
 }
 
 ImportanceMatrix load_legacy(const std::string& path) {
+  require_regular_input(path);
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), std::fclose);
   if (!f) throw Error(path + ": cannot open");
   auto read_i32 = [&](const char* what) {
@@ -72,6 +74,7 @@ ImportanceMatrix load_legacy(const std::string& path) {
 }  // namespace
 
 ImportanceMatrix load_imatrix(const std::string& path) {
+  require_regular_input(path);
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), std::fclose);
   if (!f) throw Error(path + ": cannot open the importance matrix");
   char magic[4] = {};

@@ -12,6 +12,7 @@
 #include <regex>
 #include <thread>
 
+#include "common/thread-count.h"
 #include "gguf.h"
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
@@ -196,9 +197,7 @@ QuantizeReport quantize_file(const QuantizeOptions& o, const QuantizeProgress& p
   model::read_llm_config(in);  // an LLM file of a backbone, validated
   ImportanceMatrix imatrix;
   if (!o.imatrix_path.empty()) imatrix = load_imatrix(o.imatrix_path);
-  const int threads = o.threads > 0
-                          ? o.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int threads = resolve_thread_count(o.threads);
 
   struct Job {
     const model::TensorInfo* info;

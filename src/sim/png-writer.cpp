@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <string>
 
+#include "common/file-kind.h"
 #include "edgevln/edgevln.h"
 
 namespace edgevln::sim {
@@ -79,6 +80,7 @@ std::vector<uint8_t> encode_png_gray16(int width, int height, const std::vector<
 }
 
 void write_file_bytes(const std::string& path, const std::vector<uint8_t>& bytes) {
+  require_replaceable_output(path);
   const std::string tmp = path + ".tmp";
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) throw Error(path + ": cannot open for writing");

@@ -14,6 +14,7 @@
 
 #include "common/append-file.h"
 #include "common/atomic-file.h"
+#include "common/file-kind.h"
 #include "eval/evaluator.h"
 #include "stop/goal-label.h"
 
@@ -376,6 +377,7 @@ Collection::Collection(const std::vector<std::string>& dirs) {
           throw Error(fpath + ": holds " + std::to_string(bytes) + " bytes, but " + epath +
                       " indexes " + std::to_string(floats * sizeof(float)) +
                       ": truncated or half-written features");
+        require_regular_input(fpath);
         const int fd = ::open(fpath.c_str(), O_RDONLY);
         if (fd < 0) throw Error(fpath + ": cannot open (" + std::strerror(errno) + ")");
         void* p = ::mmap(nullptr, floats * sizeof(float), PROT_READ, MAP_PRIVATE, fd, 0);

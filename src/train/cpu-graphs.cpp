@@ -3,8 +3,8 @@
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
-#include <thread>
 
+#include "common/thread-count.h"
 #include "ggml-cpu.h"
 
 namespace edgevln::train {
@@ -12,9 +12,7 @@ namespace edgevln::train {
 CpuGraphs::CpuGraphs(int threads, int slots, std::string who) : who_(std::move(who)) {
   backend_ = ggml_backend_cpu_init();
   if (!backend_) throw Error(who_ + ": cannot initialise ggml's CPU backend");
-  ggml_backend_cpu_set_n_threads(
-      backend_,
-      threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  ggml_backend_cpu_set_n_threads(backend_, resolve_thread_count(threads));
   for (int i = 0; i < slots; ++i)
     allocators_.push_back(ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_)));
 }

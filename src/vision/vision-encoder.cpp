@@ -5,8 +5,8 @@
 #include "common/elapsed.h"
 
 #include <cmath>
-#include <thread>
 
+#include "common/thread-count.h"
 #include "ggml-alloc.h"
 #include "ggml-backend.h"
 #include "ggml-cpu.h"
@@ -64,8 +64,7 @@ class GgmlVisionEncoder final : public VisionEncoder {
 GgmlVisionEncoder::GgmlVisionEncoder(const std::string& path, const RuntimeOptions& options) {
   model::GgufFile file(path);
   config_ = model::read_vision_config(file);
-  threads_ =
-      options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  threads_ = resolve_thread_count(options.threads);
   if (options.vision_gpu)
     backend_ = ggml_backend_init_by_type(GGML_BACKEND_DEVICE_TYPE_GPU, nullptr);
   if (!backend_) backend_ = ggml_backend_cpu_init();

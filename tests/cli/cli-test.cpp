@@ -1,5 +1,6 @@
 // The real `edgevln` executable on bad input: one clear error line, exit status 1, no crash.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -39,6 +40,35 @@ TEST(Cli, InspectNamesTheBadFile) {
   expect_clean_failure(run("inspect " + dir + "/cut.gguf"), dir + "/cut.gguf: truncated");
   edgevln::write_file_atomic(dir + "/junk.gguf", std::string(1000, 'x'));
   expect_clean_failure(run("inspect " + dir + "/junk.gguf"), "not a GGUF file");
+}
+
+// Hostile numbers and file kinds: clear errors before any ggml graph or blocking open.
+TEST(Cli, HugeCountsAndNonRegularFilesFailCleanly) {
+  const auto files = edgevln::test::tiny_backbone();
+  const auto dir = edgevln::test::scratch_dir("cli-hostile");
+  const std::string model = " --model " + files.llm_path + " --vision " + files.vision_path;
+  const std::string frames = std::string(" --frames ") + EDGEVLN_BENCH_EPISODE;
+  expect_clean_failure(run("run" + model + frames + " --threads 100000"),
+                       "--threads: found 100000, expected 0 (every hardware thread) to 512");
+  expect_clean_failure(run("run" + model + frames + " --context 1000000000"),
+                       "--context 1000000000 exceeds the model's trained context, "
+                       "qwen2.context_length = 32768");
+  const std::string fifo = dir + "/pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  expect_clean_failure(run("inspect " + fifo),
+                       fifo + ": is a FIFO (named pipe), expected a regular file");
+  expect_clean_failure(run("eval --agent forward --episodes " + fifo + " --out " + dir + "/run"),
+                       fifo + ": is a FIFO");
+  CliRun r = run("episodes --split val_unseen --count 1 --seed 0 --out " + dir + "/ep.json.gz");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = run("eval --agent forward --episodes " + dir + "/ep.json.gz --out " + dir + "/run");
+  ASSERT_EQ(r.status, 0) << r.output;
+  expect_clean_failure(run("report " + dir + "/run --out " + fifo),
+                       fifo + ": is a FIFO (named pipe); outputs are written as regular files");
+  struct stat st {};
+  ASSERT_EQ(::lstat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode)) << "the FIFO was replaced";
+  expect_clean_failure(run("report " + dir + "/run --out /dev/null"), "character device");
 }
 
 TEST(Cli, WrongRolesAndCorruptImagesFailCleanly) {

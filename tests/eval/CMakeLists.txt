@@ -1,7 +1,10 @@
 edgevln_add_test(eval_tests
   metrics-test.cpp
   episode-io-test.cpp
-  episodes-and-eval-test.cpp)
+  episodes-and-eval-test.cpp
+  frame-directory-test.cpp)
+target_compile_definitions(eval_tests PRIVATE
+                           EDGEVLN_BENCH_EPISODE="${PROJECT_SOURCE_DIR}/data/bench-episode")
 
 # The Habitat bridge's client against the real server, with a frame directory standing in for
 # Habitat (which does not run here).

@@ -2,7 +2,10 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
 
+#include "eval/episode-generator.h"
 #include "eval/episode-io.h"
 #include "eval/evaluator.h"
 #include "eval/gzip-file.h"
@@ -106,6 +109,86 @@ TEST(EpisodeIo, ErrorsNameTheField) {
     EXPECT_NE(std::string(e.what()).find("episodes[0].start_position"), std::string::npos)
         << e.what();
   }
+}
+
+TEST(EpisodeIo, ValuesTheEvaluatorCannotHonourAreRefused) {
+  const nlohmann::json real = nlohmann::json::parse(kRealShaped);
+  const auto refusal = [&](const std::string& name,
+                           const std::function<void(nlohmann::json&)>& edit) {
+    nlohmann::json j = real;
+    edit(j);
+    const std::string path = scratch(name + ".json");
+    std::ofstream(path) << j.dump();
+    try {
+      read_episodes(path);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const auto second = [](nlohmann::json& j) {
+    j["episodes"].push_back(j["episodes"][0]);
+    return std::ref(j["episodes"][1]);
+  };
+  EXPECT_NE(refusal("duplicate", [&](nlohmann::json& j) { second(j); })
+                .find("episodes[1].episode_id: 1 is also episodes[0]'s; expected each id once"),
+            std::string::npos);
+  EXPECT_EQ(refusal("distinct", [&](nlohmann::json& j) { second(j).get()["episode_id"] = 2; }),
+            "accepted");
+  EXPECT_NE(refusal("negative-geodesic",
+                    [](nlohmann::json& j) { j["episodes"][0]["info"]["geodesic_distance"] = -3; })
+                .find("info.geodesic_distance: expected a value >= 0, found -3"),
+            std::string::npos);
+  EXPECT_NE(refusal("negative-radius",
+                    [](nlohmann::json& j) { j["episodes"][0]["goals"][0]["radius"] = -1; })
+                .find("goals[0].radius: expected a value >= 0"),
+            std::string::npos);
+  EXPECT_NE(refusal("empty-path",
+                    [](nlohmann::json& j) {
+                      j["episodes"][0]["reference_path"] = nlohmann::json::array();
+                    })
+                .find("reference_path: expected a non-empty array of points"),
+            std::string::npos);
+  // JSON has no NaN or infinity; a number beyond a double is a parse error naming the file.
+  const std::string path = scratch("infinite.json");
+  std::string text = real.dump();
+  text.replace(text.find("9.89"), 4, "1e999");
+  std::ofstream(path) << text;
+  try {
+    read_episodes(path);
+    ADD_FAILURE() << "an overflowing geodesic distance was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": not valid JSON"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("number overflow"), std::string::npos) << e.what();
+  }
+}
+
+TEST(EpisodeIo, AStartOutsideTheHouseStopsTheRunNamingTheEpisode) {
+  EpisodesOptions g;
+  g.split = "val_unseen";
+  g.count = 2;
+  g.seed = 1;
+  g.out_path = scratch("outside.json.gz");
+  g.progress = false;
+  write_episode_files(g);
+  EpisodeSet set = read_episodes(g.out_path);
+  set.episodes[1].start_position = {400.0, set.episodes[1].start_position[1], -400.0};
+  write_episodes(g.out_path, set);
+  EvalOptions o;
+  o.episodes_path = g.out_path;
+  o.out_dir = scratch("outside-run");
+  o.progress = false;
+  try {
+    run_eval(o, baseline_agent_factory("forward", 0));
+    FAIL() << "expected an Error";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("episode " + std::to_string(set.episodes[1].episode_id)), std::string::npos)
+        << m;
+    EXPECT_NE(m.find("no path from start_position [400.000"), std::string::npos) << m;
+  }
+  // The episode before it keeps its result, so a corrected file's rerun resumes.
+  EXPECT_EQ(read_results_file(o.out_dir + "/results.jsonl", false).size(), 1u);
 }
 
 }  // namespace

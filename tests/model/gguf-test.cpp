@@ -223,6 +223,67 @@ TEST(Backbone, TrainedDecodingKeysAreReadAndValidated) {
   expect_error([&] { trained_driver_options(crossed); }, crossed + ": ");
 }
 
+TEST(Backbone, NonFiniteOrNegativeHyperparametersAreRefusedAtLoad) {
+  // Each would pass into a ggml graph and die there (GGML_ASSERT(eps >= 0.0f)) or turn every
+  // output into NaN; the readers refuse them first, naming the key.
+  const auto files = test::tiny_backbone();
+  const LlmConfig llm = read_llm_config(GgufFile(files.llm_path));
+  const VisionConfig vision = read_vision_config(GgufFile(files.vision_path));
+  const auto dir = test::scratch_dir("gguf-hyperparameters");
+  const auto llm_with = [&](const std::string& name, const std::function<void(LlmConfig&)>& edit) {
+    LlmConfig c = llm;
+    edit(c);
+    GgufWriter w(dir + "/" + name + ".gguf");
+    write_llm_config(w, c);
+    w.write_header();
+    w.finish();
+    return GgufFile(dir + "/" + name + ".gguf");
+  };
+  const auto vision_with = [&](const std::string& name,
+                               const std::function<void(VisionConfig&)>& edit) {
+    VisionConfig c = vision;
+    edit(c);
+    GgufWriter w(dir + "/" + name + ".gguf");
+    write_vision_config(w, c);
+    w.write_header();
+    w.finish();
+    return GgufFile(dir + "/" + name + ".gguf");
+  };
+  const float nan = std::nanf(""), inf = INFINITY;
+  expect_error(
+      [&] { read_llm_config(llm_with("eps-nan", [&](LlmConfig& c) { c.rms_eps = nan; })); },
+      "'qwen2.attention.layer_norm_rms_epsilon' is nan, expected a finite value >= 0");
+  expect_error(
+      [&] { read_llm_config(llm_with("eps-neg", [](LlmConfig& c) { c.rms_eps = -1e-6f; })); },
+      "'qwen2.attention.layer_norm_rms_epsilon' is -0.000001");
+  expect_error(
+      [&] { read_llm_config(llm_with("rope-inf", [&](LlmConfig& c) { c.rope_theta = inf; })); },
+      "'qwen2.rope.freq_base' is inf, expected a finite value > 0");
+  expect_error([&] { read_llm_config(llm_with("rope-0", [](LlmConfig& c) { c.rope_theta = 0; })); },
+               "'qwen2.rope.freq_base' is 0.000000, expected a finite value > 0");
+  expect_error(
+      [&] {
+        read_vision_config(vision_with("ln-nan", [&](VisionConfig& c) { c.layer_norm_eps = nan; }));
+      },
+      "'clip.vision.attention.layer_norm_epsilon' is nan");
+  expect_error(
+      [&] {
+        read_vision_config(
+            vision_with("mean-inf", [&](VisionConfig& c) { c.image_mean[1] = inf; }));
+      },
+      "'clip.vision.image_mean' is inf, expected a finite value");
+  expect_error(
+      [&] {
+        read_vision_config(vision_with("std-inf", [&](VisionConfig& c) { c.image_std[2] = inf; }));
+      },
+      "'clip.vision.image_std' is inf, expected a finite value > 0");
+  expect_error(
+      [&] {
+        read_vision_config(vision_with("std-0", [](VisionConfig& c) { c.image_std[0] = 0; }));
+      },
+      "'clip.vision.image_std' is 0.000000, expected a finite value > 0");
+}
+
 TEST(Backbone, SynthNeedsATokenizerFileForTheLlm) {
   SynthOptions o;
   o.preset = "tiny";

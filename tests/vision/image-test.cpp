@@ -41,6 +41,25 @@ TEST(ImageIo, CorruptAndEmptyImagesAreErrors) {
   EXPECT_THROW(load_image(test::scratch_dir("image") + "/missing.png"), Error);
 }
 
+TEST(ImageIo, APngThatFailsItsCrcIsRefused) {
+  // A flipped bit inside the pixel data still decodes with stb_image, into wrong pixels.
+  std::string png = encode_png(gradient(16, 16));
+  const size_t idat = png.find("IDAT");
+  ASSERT_NE(idat, std::string::npos);
+  std::string damaged = png;
+  damaged[idat + 10] = static_cast<char>(damaged[idat + 10] ^ 0x01);
+  try {
+    decode_image(damaged, "frames/000003.png");
+    FAIL() << "a PNG with a bad CRC was decoded";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "frames/000003.png: PNG chunk IDAT at byte " +
+                                         std::to_string(idat - 4) +
+                                         " fails its CRC (the file is corrupt)");
+  }
+  EXPECT_THROW(decode_image(png.substr(0, png.size() - 12), "no IEND"), Error);
+  EXPECT_NO_THROW(decode_image(png, "intact"));
+}
+
 TEST(ImageIo, DepthPngInMillimetres) {
   // An 8-bit PNG is not depth.
   EXPECT_THROW(decode_depth_png_mm(encode_png(gradient(4, 4)), "depth"), Error);
