@@ -123,8 +123,9 @@ components:
     BadRequest: {description: bad input, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
     Unauthorized: {description: missing or wrong bearer token, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
     NotFound: {description: unknown session, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
-    TooLarge: {description: body over --max-body-bytes, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
-    WrongType: {description: wrong Content-Type, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+    TooLarge: {description: body over --max-body-bytes or instruction over --max-instruction-bytes, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+    WrongType: {description: wrong Content-Type, or a compressed body (Content-Encoding), content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+    LengthRequired: {description: a chunked body (send Content-Length), content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
     Busy: {description: backbone busy past --queue-timeout, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
 security:
   - bearer: []
@@ -155,6 +156,7 @@ paths:
         "400": {$ref: '#/components/responses/BadRequest'}
         "401": {$ref: '#/components/responses/Unauthorized'}
         "409": {description: a new instruction without reset, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
+        "411": {$ref: '#/components/responses/LengthRequired'}
         "413": {$ref: '#/components/responses/TooLarge'}
         "415": {$ref: '#/components/responses/WrongType'}
         "429": {description: --max-sessions reached, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
@@ -183,6 +185,8 @@ paths:
                   instruction: {type: string}
         "400": {$ref: '#/components/responses/BadRequest'}
         "401": {$ref: '#/components/responses/Unauthorized'}
+        "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "415": {$ref: '#/components/responses/WrongType'}
         "429": {description: --max-sessions reached, content: {application/json: {schema: {$ref: '#/components/schemas/Error'}}}}
   /v1/sessions/{id}/step:
@@ -204,6 +208,7 @@ paths:
         "400": {$ref: '#/components/responses/BadRequest'}
         "401": {$ref: '#/components/responses/Unauthorized'}
         "404": {$ref: '#/components/responses/NotFound'}
+        "411": {$ref: '#/components/responses/LengthRequired'}
         "413": {$ref: '#/components/responses/TooLarge'}
         "415": {$ref: '#/components/responses/WrongType'}
         "503": {$ref: '#/components/responses/Busy'}

@@ -29,6 +29,9 @@ void add_serve_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--max-image-side", o->max_image_side, "largest image side, pixels")
       ->capture_default_str();
+  cmd->add_option("--max-instruction-bytes", o->max_instruction_bytes,
+                  "longest instruction a request may send, bytes (UTF-8)")
+      ->capture_default_str();
   cmd->add_option("--max-sessions", o->max_sessions, "open sessions at most (/eval_vln's included)")
       ->capture_default_str();
   cmd->add_option("--session-timeout", o->session_timeout_s, "close a session idle this long, s")

@@ -83,6 +83,16 @@ std::string httplib_error_message(const httplib::Request& req, int status, size_
   }
 }
 
+// Refuses an instruction longer than the server takes, before any session holds it.
+const std::string& bounded_instruction(const std::string& text, size_t max_bytes,
+                                       const std::string& where) {
+  if (text.size() > max_bytes)
+    throw HttpError(413, "payload_too_large",
+                    where + ": the instruction is " + std::to_string(text.size()) +
+                        " bytes, more than --max-instruction-bytes " + std::to_string(max_bytes));
+  return text;
+}
+
 }  // namespace
 
 void check_server_options(const ServerOptions& o) {
@@ -92,6 +102,10 @@ void check_server_options(const ServerOptions& o) {
                 " is not a loopback address: pass --token T (clients then send "
                 "'Authorization: Bearer T') or --no-auth to serve without authentication");
   if (o.port < 0 || o.port > 65535) throw Error("serve: --port must be in 0..65535");
+  if (o.instruction.size() > o.max_instruction_bytes)
+    throw Error("serve: --instruction is " + std::to_string(o.instruction.size()) +
+                " bytes, more than --max-instruction-bytes " +
+                std::to_string(o.max_instruction_bytes));
   if (o.max_image_side < 1 || o.max_body_bytes < 1 || o.threads < 1 || o.read_timeout_s <= 0 ||
       o.write_timeout_s <= 0 || o.queue_timeout_s <= 0)
     throw Error(
@@ -109,7 +123,7 @@ struct Server::Impl {
   void routes();
   template <class F>
   void handle(const std::string& route, httplib::Response& res, F&& body);
-  httplib::Server::HandlerResponse authorize(const httplib::Request& req, httplib::Response& res);
+  httplib::Server::HandlerResponse admit(const httplib::Request& req, httplib::Response& res);
   httplib::Server::HandlerResponse fill_error(const httplib::Request& req, httplib::Response& res);
 
   std::shared_ptr<Session> open_session(const std::string& instruction, const std::string& id);
@@ -140,8 +154,28 @@ void Server::Impl::handle(const std::string& route, httplib::Response& res, F&& 
   metrics.count_request(route, res.status, ms_since(start) / 1000.0);
 }
 
-httplib::Server::HandlerResponse Server::Impl::authorize(const httplib::Request& req,
+httplib::Server::HandlerResponse Server::Impl::admit(const httplib::Request& req,
                                                          httplib::Response& res) {
+  // Before the body is read: --max-body-bytes bounds what the server holds, so a body must
+  // state its length and come uncompressed (a decoded or chunked body would escape the limit).
+  const std::string encoding = req.get_header_value("Content-Encoding");
+  if (!encoding.empty() && encoding != "identity") {
+    metrics.count_error("unsupported_media_type");
+    res.set_header("Connection", "close");  // the unread body must not be taken for a request
+    reply_json(res, 415,
+               {{"error", "Content-Encoding " + encoding +
+                              " is not taken: send the body uncompressed (--max-body-bytes "
+                              "bounds the bytes the server holds)"}});
+    return httplib::Server::HandlerResponse::Handled;
+  }
+  if (req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
+    metrics.count_error("length_required");
+    res.set_header("Connection", "close");
+    reply_json(res, 411,
+               {{"error", "chunked request bodies are not taken: send Content-Length "
+                          "(at most --max-body-bytes)"}});
+    return httplib::Server::HandlerResponse::Handled;
+  }
   if (options.token.empty() || req.path == "/health")
     return httplib::Server::HandlerResponse::Unhandled;
   if (same_secret(req.get_header_value("Authorization"), "Bearer " + options.token))
@@ -189,12 +223,12 @@ void Server::Impl::eval_vln(const httplib::Request& req, httplib::Response& res)
       decode_streamvln_request(req.get_file_value("image").content,
                                req.get_file_value("json").content, options.max_image_side);
   auto session = sessions.find(kStreamVlnSession);
-  const auto require = [](const std::string& instruction) {
+  const auto require = [this](const std::string& instruction) {
     if (instruction.empty())
       throw bad_request(
           "/eval_vln: no instruction: start the server with --instruction or send "
           "{\"reset\": true, \"instruction\": \"...\"}");
-    return instruction;
+    return bounded_instruction(instruction, options.max_instruction_bytes, "/eval_vln");
   };
   bool fresh = false;
   if (!session) {
@@ -245,7 +279,10 @@ void Server::Impl::create_session(const httplib::Request& req, httplib::Response
   const auto it = body.find("instruction");
   if (it == body.end() || !it->is_string() || it->get<std::string>().empty())
     throw bad_request("POST /v1/sessions: expected {\"instruction\": \"<non-empty text>\"}");
-  const auto session = open_session(it->get<std::string>(), "");
+  const auto session = open_session(
+      bounded_instruction(it->get<std::string>(), options.max_instruction_bytes,
+                          "POST /v1/sessions"),
+      "");
   reply_json(res, 201, {{"session", session->id}, {"instruction", session->instruction}});
 }
 
@@ -274,7 +311,7 @@ void Server::Impl::step_session(const httplib::Request& req, httplib::Response& 
 
 void Server::Impl::routes() {
   http.set_pre_routing_handler(
-      [this](const httplib::Request& req, httplib::Response& res) { return authorize(req, res); });
+      [this](const httplib::Request& req, httplib::Response& res) { return admit(req, res); });
   http.set_error_handler(httplib::Server::HandlerWithResponse(
       [this](const httplib::Request& req, httplib::Response& res) {
         return fill_error(req, res);

@@ -15,7 +15,9 @@ struct ServerOptions {
   std::string token;        // required bearer token; empty = none
   bool no_auth = false;     // allow a non-loopback host without a token
   std::string instruction;  // /eval_vln's instruction unless a request names one
-  size_t max_body_bytes = 16u << 20;
+  size_t max_body_bytes = 16u << 20;  // as held: bodies come uncompressed, with Content-Length
+  // R2R instructions are a few hundred bytes; a longer one would not fit the KV cache.
+  size_t max_instruction_bytes = 4096;
   int max_image_side = 4096;  // pixels, RGB and depth
   size_t max_sessions = 4;    // /eval_vln's session included
   double session_timeout_s = 600;
@@ -25,7 +27,8 @@ struct ServerOptions {
 };
 
 // Throws Error when the options are unsafe or inconsistent: a non-loopback host needs a
-// token unless no_auth is set, and token and no_auth exclude each other.
+// token unless no_auth is set, token and no_auth exclude each other, and --instruction must
+// fit --max-instruction-bytes.
 void check_server_options(const ServerOptions& options);
 
 class Server {

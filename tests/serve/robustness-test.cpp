@@ -40,6 +40,16 @@ std::pair<std::string, double> read_until_closed(int fd) {
   return {got, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
 }
 
+// Reads one JSON error reply: until its body's closing brace, or the connection ends.
+std::string read_reply(int fd) {
+  std::string got;
+  char buffer[4096];
+  ssize_t n;
+  while (got.find('}') == std::string::npos && (n = recv(fd, buffer, sizeof(buffer), 0)) > 0)
+    got.append(buffer, static_cast<size_t>(n));
+  return got;
+}
+
 }  // namespace
 
 TEST(Robustness, StalledHeadersAreDroppedAfterTheReadTimeout) {
@@ -84,4 +94,48 @@ TEST(Robustness, GarbageRequestLineGets400) {
   EXPECT_EQ(reply.rfind("HTTP/1.1 400", 0), 0u) << reply;
   close(fd);
   EXPECT_EQ(server.client().Get("/health")->status, 200);
+}
+
+// --max-body-bytes bounds what the server holds: a body that would be decoded or streamed past
+// it is refused from its headers, before a byte of it is read.
+TEST(Robustness, CompressedAndChunkedBodiesAreRefusedBeforeTheyAreRead) {
+  test::TestServer server;
+  const int fd = connect_to(server.port());
+  send_text(fd,
+            "POST /v1/sessions HTTP/1.1\r\nHost: robot\r\nContent-Type: application/json\r\n"
+            "Content-Encoding: gzip\r\nContent-Length: 4\r\n\r\nabcd");
+  std::string reply = read_reply(fd);
+  EXPECT_EQ(reply.rfind("HTTP/1.1 415", 0), 0u) << reply;
+  EXPECT_NE(reply.find("Content-Encoding gzip is not taken"), std::string::npos) << reply;
+  close(fd);
+
+  // A chunked body is refused at its headers: none of its chunks has been sent.
+  const int chunked = connect_to(server.port());
+  send_text(chunked,
+            "POST /v1/sessions HTTP/1.1\r\nHost: robot\r\nContent-Type: application/json\r\n"
+            "Transfer-Encoding: chunked\r\n\r\n");
+  reply = read_reply(chunked);
+  EXPECT_EQ(reply.rfind("HTTP/1.1 411", 0), 0u) << reply;
+  EXPECT_NE(reply.find("chunked request bodies are not taken"), std::string::npos) << reply;
+  close(chunked);
+  EXPECT_EQ(server.client().Get("/health")->status, 200);
+}
+
+TEST(Robustness, AnOverlongInstructionIs413NotAServerError) {
+  serve::ServerOptions options = test::test_server_options();
+  options.max_instruction_bytes = 64;
+  test::TestServer server(options);
+  auto client = server.client();
+  const std::string fits(64, 'a'), over(65, 'a');
+  auto r = client.Post("/v1/sessions", "{\"instruction\": \"" + over + "\"}", "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413);
+  EXPECT_NE(r->body.find("the instruction is 65 bytes, more than --max-instruction-bytes 64"),
+            std::string::npos)
+      << r->body;
+  r = client.Post("/v1/sessions", "{\"instruction\": \"" + fits + "\"}", "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 201) << r->body;
+  options.instruction = over;
+  EXPECT_THROW(serve::check_server_options(options), Error);
 }
