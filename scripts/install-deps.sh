@@ -70,8 +70,8 @@ have="$(node -e 'try{console.log(require(process.argv[1]).version)}catch(e){}' \
   "$report/node_modules/playwright-core/package.json")"
 if [[ "$have" != "$wanted" ]]; then
   node_major="$(node -p 'process.versions.node.split(".")[0]')"
-  if ((node_major < 20)); then
-    echo "install-deps.sh: playwright-core $wanted needs Node.js 20 or later, found $(node --version)" >&2
+  if ((node_major < 18)); then
+    echo "install-deps.sh: playwright-core $wanted needs Node.js 18 or later, found $(node --version)" >&2
     exit 1
   fi
   echo "installing playwright-core $wanted (tests/report)"

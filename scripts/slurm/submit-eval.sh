@@ -23,7 +23,7 @@ while [[ $# -gt 0 ]]; do
     --partition) partition="$2"; shift 2 ;;
     --cpus-per-task) cpus="$2"; shift 2 ;;
     --logs) logs="$2"; shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) break ;;
   esac
 done

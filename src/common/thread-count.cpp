@@ -16,7 +16,7 @@ int resolve_thread_count(int requested) {
     throw Error("--threads: found " + std::to_string(requested) +
                 ", expected 0 (every hardware thread) to " + std::to_string(kMaxThreads));
   if (requested > 0) return requested;
-  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, kMaxThreads);
 }
 
 }  // namespace edgevln

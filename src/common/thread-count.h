@@ -1,6 +1,6 @@
 // The thread count every ggml computation of the library runs with (RuntimeOptions::threads,
-// the trainers', quantize's): 0 means every hardware thread. ggml's CPU backend holds at most
-// GGML_MAX_N_THREADS (512) workers; more, or a negative count, is refused here rather than
+// the trainers', quantize's): 0 means every hardware thread (at most 512). ggml's CPU backend holds
+// at most GGML_MAX_N_THREADS (512) workers; more, or a negative count, is refused here rather than
 // crashing or hanging inside it.
 #pragma once
 

@@ -61,6 +61,12 @@ void check_or_write_run_file(const std::string& path, const json& now) {
                     ", not " + it.value().dump() +
                     "; use another --out or the same arguments to resume");
     }
+    // A key only the earlier run recorded (--shard-by scene, a driver's agent_config) differs too.
+    for (auto it = before.begin(); it != before.end(); ++it)
+      if (!now.contains(it.key()))
+        throw Error(path + ": this directory holds a run with " + it.key() + " = " +
+                    it.value().dump() + ", which this run does not have" +
+                    "; use another --out or the same arguments to resume");
     return;
   }
   write_maybe_gzip(path, now.dump(2) + "\n");

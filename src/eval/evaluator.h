@@ -3,8 +3,8 @@
 //
 // Output directory: results.jsonl, summary.json and run.json, or with --shard i/N
 // results-shard-i-of-N.jsonl, summary-shard-i-of-N.json and run-shard-i-of-N.json (so shards
-// may share a directory); maps/<episode_id>.png with --maps; latency.json (per-phase step
-// times of the episodes this invocation ran) for the driver.
+// may share a directory); maps/<episode_id>.png with --maps. (The CLI's driver runs add
+// latency{-shard-i-of-N}.json: cli/driver-eval.h.)
 // Resumable: every line is appended and fsynced when its episode ends; a rerun with the same
 // arguments reads the completed episode ids back (a truncated last line from a killed run is
 // cut off) and runs only the rest. Which episodes a shard holds: eval/shard.h.

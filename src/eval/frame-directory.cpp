@@ -98,7 +98,7 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
       frames_.push_back(frame);
     }
   } else {
-    for (size_t i = 0; std::filesystem::exists(dir + "/frames/" + frame_name(i)); ++i)
+    for (size_t i = 0; std::filesystem::is_regular_file(dir + "/frames/" + frame_name(i)); ++i)
       frames_.push_back(Frame{});
   }
   if (frames_.empty()) throw Error(dir + ": no frames (expected frames/000000.png ...)");
@@ -109,7 +109,8 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
   size_t on_disk = 0;
   while (std::filesystem::is_regular_file(dir + "/frames/" + frame_name(on_disk))) ++on_disk;
   if (on_disk < frames_.size())
-    throw Error(dir + "/frames/" + frame_name(on_disk) + ": missing (the directory lists " +
+    throw Error(dir + "/frames/" + frame_name(on_disk) +
+                ": missing or not a regular file (the directory lists " +
                 std::to_string(frames_.size()) + " frames)");
   if (on_disk > frames_.size())
     throw Error(poses_path + ": " + std::to_string(frames_.size()) + " poses for the " +

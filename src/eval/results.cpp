@@ -14,6 +14,7 @@
 
 #include "common/append-file.h"
 #include "common/file-kind.h"
+#include "common/strings.h"
 #include "edgevln/edgevln.h"
 #include "eval/gzip-file.h"
 #include "eval/shard.h"
@@ -213,8 +214,13 @@ namespace {
 struct RunFiles {
   int expected = 0;
   bool readable = true;
-  std::set<std::string> shards;
+  std::map<std::string, std::string> shards;  // run file -> its "shard"
 };
+
+// run.json or run-shard-i-of-N.json (not a temporary file beside one).
+bool is_run_file(const std::string& name) {
+  return name == "run.json" || (starts_with(name, "run-shard-") && ends_with(name, ".json"));
+}
 
 RunFiles read_run_files(const std::vector<std::string>& dirs) {
   RunFiles out;
@@ -226,11 +232,11 @@ RunFiles read_run_files(const std::vector<std::string>& dirs) {
     }
     while (dirent* e = ::readdir(dir)) {
       const std::string name = e->d_name;
-      if (name.rfind("run", 0) != 0 || name.find(".json") == std::string::npos) continue;
+      if (!is_run_file(name)) continue;
       try {
         const json j = json::parse(read_plain(d + "/" + name));
         out.expected += j.value("expected", 0);
-        out.shards.insert(j.value("shard", "0/1"));
+        out.shards[d + "/" + name] = j.value("shard", "0/1");
       } catch (const std::exception&) {
         out.readable = false;
       }
@@ -250,9 +256,13 @@ void require_complete(const std::vector<std::string>& dirs, const RunFiles& runs
     throw Error(where + ": --complete: no readable run file (run.json or run-shard-i-of-N.json)");
   int count = 0;
   std::set<int> indices;
-  for (const std::string& shard : runs.shards) {
+  for (const auto& [file, shard] : runs.shards) {
     int i = 0, n = 0;
-    parse_shard(shard, &i, &n);
+    try {
+      parse_shard(shard, &i, &n);
+    } catch (const Error&) {
+      throw Error(file + ": shard \"" + shard + "\", expected i/N");
+    }
     if (count != 0 && n != count)
       throw Error(where + ": --complete: the run files are shards of " + std::to_string(count) +
                   " and of " + std::to_string(n) + " (two different splits)");

@@ -172,6 +172,7 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
     throw Error(path + ": --context " + std::to_string(options.context) +
                 " exceeds the model's trained context, qwen2.context_length = " +
                 std::to_string(n_ctx_train));
+  const int threads = resolve_thread_count(runtime.threads);  // refused before anything is held
   llama_model_params mp = llama_model_default_params();
   mp.n_gpu_layers = runtime.gpu_layers;
   mp.use_extra_bufts = runtime.repack_weights;
@@ -189,7 +190,6 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   cp.n_batch = static_cast<uint32_t>(n_batch_);
   cp.n_ubatch = static_cast<uint32_t>(n_batch_);  // one ubatch per decode: tap rows stay put
   cp.n_seq_max = 1;
-  const int threads = resolve_thread_count(runtime.threads);
   cp.n_threads = threads;
   cp.n_threads_batch = threads;
   cp.no_perf = true;

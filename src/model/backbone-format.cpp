@@ -3,7 +3,7 @@
 #include <edgevln/edgevln.h>
 
 #include <cmath>
-#include <limits>
+#include <cstdio>
 
 #include "gguf.h"
 #include "model/gguf-writer.h"
@@ -27,13 +27,20 @@ void require_positive(const GgufFile& file, const char* key, uint32_t value) {
   if (value == 0) throw Error(file.path() + ": key '" + key + "' is 0, expected > 0");
 }
 
-// A float the graph uses as it is: NaN, an infinity or a value below `at_least` (above it,
-// strictly, when `strictly`) would reach ggml's asserts or poison every output.
-void require_finite(const GgufFile& file, const char* key, float value, float at_least,
-                    bool strictly) {
-  if (std::isfinite(value) && (strictly ? value > at_least : value >= at_least)) return;
-  throw Error(file.path() + ": key '" + key + "' is " + std::to_string(value) + ", expected a " +
-              "finite value " + (strictly ? "> " : ">= ") + std::to_string(at_least));
+// A float the graph uses as it is: NaN, an infinity or a value out of `bound` would reach
+// ggml's asserts or poison every output.
+enum class Bound { any, non_negative, positive };
+void require_finite(const GgufFile& file, const char* key, float value, Bound bound) {
+  const bool inside = bound == Bound::any            ? true
+                      : bound == Bound::non_negative ? value >= 0
+                                                     : value > 0;
+  if (std::isfinite(value) && inside) return;
+  char shown[32];
+  std::snprintf(shown, sizeof shown, "%g", static_cast<double>(value));
+  throw Error(file.path() + ": key '" + key + "' is " + shown + ", expected a finite value" +
+              (bound == Bound::any            ? ""
+               : bound == Bound::non_negative ? " >= 0"
+                                              : " > 0"));
 }
 
 }  // namespace
@@ -71,8 +78,8 @@ LlmConfig read_llm_config(const GgufFile& file) {
   c.n_ctx_train = file.get_u32("qwen2.context_length");
   c.rms_eps = file.get_f32("qwen2.attention.layer_norm_rms_epsilon");
   c.rope_theta = file.has_key("qwen2.rope.freq_base") ? file.get_f32("qwen2.rope.freq_base") : 1e4f;
-  require_finite(file, "qwen2.attention.layer_norm_rms_epsilon", c.rms_eps, 0, false);
-  require_finite(file, "qwen2.rope.freq_base", c.rope_theta, 0, true);
+  require_finite(file, "qwen2.attention.layer_norm_rms_epsilon", c.rms_eps, Bound::non_negative);
+  require_finite(file, "qwen2.rope.freq_base", c.rope_theta, Bound::positive);
   c.n_vocab = static_cast<uint32_t>(file.get_array_size("tokenizer.ggml.tokens"));
   require_positive(file, "qwen2.block_count", c.n_layer);
   require_positive(file, "qwen2.embedding_length", c.n_embd);
@@ -142,10 +149,10 @@ VisionConfig read_vision_config(const GgufFile& file) {
                 std::to_string(c.n_layer_stored) + " (clip.vision.block_count)");
   if (c.image_mean.size() != 3 || c.image_std.size() != 3)
     throw Error(file.path() + ": keys 'clip.vision.image_mean'/'image_std' need 3 values each");
-  require_finite(file, "clip.vision.attention.layer_norm_epsilon", c.layer_norm_eps, 0, false);
-  for (float m : c.image_mean)
-    require_finite(file, "clip.vision.image_mean", m, -std::numeric_limits<float>::max(), false);
-  for (float s : c.image_std) require_finite(file, "clip.vision.image_std", s, 0, true);
+  require_finite(file, "clip.vision.attention.layer_norm_epsilon", c.layer_norm_eps,
+                 Bound::non_negative);
+  for (float m : c.image_mean) require_finite(file, "clip.vision.image_mean", m, Bound::any);
+  for (float s : c.image_std) require_finite(file, "clip.vision.image_std", s, Bound::positive);
   require_string_value(file, keys::kTowerGelu, c.tower_gelu, {"tanh", "erf"});
   require_string_value(file, keys::kProjectorGelu, c.projector_gelu, {"erf", "tanh"});
   require_string_value(file, keys::kPoolingMode, c.pooling_mode, {"bilinear"});

@@ -248,8 +248,7 @@ void latency(Page& page, const Run& run, const std::string& key) {
     for (size_t c = 0; c < bench::kCategoryCount; ++c) {
       const auto& m = table.categories[c];
       if (m.steps == 0) continue;
-      const std::string k =
-          key + ".latency." + std::to_string(t + 1) + "." + bench::kCategoryNames[c];
+      const std::string k = key + ".latency." + table.label + "." + bench::kCategoryNames[c];
       page.body << "<tr>" << cell(table.label) << cell(bench::kCategoryNames[c])
                 << cell(std::to_string(m.steps));
       for (double ms : m.phase_ms) page.body << cell(fixed(ms, 3));
@@ -389,11 +388,7 @@ void rank_traces(Page& page, const Run& run, const ReportOptions& options) {
   page.body << "</div>\n";
 }
 
-void run_section(Page& page, const Run& run, size_t index, const ReportOptions& options) {
-  const std::string key = "run" + std::to_string(index + 1);
-  page.section(key, key + ": " + run.path);
-  for (const std::string& note : run.notes)
-    page.body << "<p class=\"note\" data-note=\"" << key << "\">" << escape_html(note) << "</p>\n";
+void run_parts(Page& page, const Run& run, const std::string& key, const ReportOptions& options) {
   if (run.eval) {
     if (run.eval->results.empty()) {
       page.body << "<p class=\"note\">no episode has a result yet</p>\n";
@@ -424,6 +419,25 @@ void run_section(Page& page, const Run& run, size_t index, const ReportOptions& 
     page.section(key + "-ranks", "Stop-head rank traces", 3);
     rank_traces(page, run, options);
   }
+}
+
+// A run whose files hold something the renderer cannot show (a field of another type) gets
+// a note in place of its sections, and the rest of the report is still written.
+void run_section(Page& page, Run run, size_t index, const ReportOptions& options) {
+  const std::string key = "run" + std::to_string(index + 1);
+  page.section(key, key + ": " + run.path);
+  Page part;
+  try {
+    run_parts(part, run, key, options);
+  } catch (const std::exception& e) {
+    part.body.str("");
+    part.toc.str("");
+    run.notes.push_back(std::string("cannot be shown: ") + e.what());
+  }
+  for (const std::string& note : run.notes)
+    page.body << "<p class=\"note\" data-note=\"" << key << "\">" << escape_html(note) << "</p>\n";
+  page.body << part.body.str();
+  page.toc << part.toc.str();
 }
 
 constexpr const char* kStyle = R"css(
@@ -463,8 +477,8 @@ document.querySelectorAll('table.sortable').forEach(function(table){
   th.classList.add(asc?'asc':'desc');
   var body=table.tBodies[0];var rows=Array.prototype.slice.call(body.rows);
   rows.sort(function(a,b){var x=cellValue(a,i),y=cellValue(b,i);
-   if(typeof x!==typeof y){x=String(x);y=String(y);}
-   return (x<y?-1:x>y?1:0)*(asc?1:-1);});
+   var order=(typeof x!==typeof y)?(typeof x==='number'?-1:1):(x<y?-1:x>y?1:0);
+   return order*(asc?1:-1);});
   rows.forEach(function(r){body.appendChild(r);});});});});
 function count(id){var t=document.getElementById(id);var shown=0;
  Array.prototype.forEach.call(t.tBodies[0].rows,function(r){if(r.style.display!=='none')shown++;});

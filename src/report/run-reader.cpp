@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/file-kind.h"
 #include "common/strings.h"
 #include "edgevln/edgevln.h"
 #include "eval/gzip-file.h"
@@ -144,9 +145,13 @@ Run read_run(const std::string& path) {
       run_file |= starts_with(name, "run") && ends_with(name, ".json");
       if (starts_with(name, "latency") && ends_with(name, ".json")) read_latency_file(file, &run);
       if (name == "bench.json") read_bench(file, &run);
-      if (name == "curve.jsonl") read_curve(file, &run);
-      if (starts_with(name, "ranks") && ends_with(name, ".jsonl"))
-        read_ranks(file, read_json_lines(file, &run.notes), &run);
+      try {
+        if (name == "curve.jsonl") read_curve(file, &run);
+        if (starts_with(name, "ranks") && ends_with(name, ".jsonl"))
+          read_ranks(file, read_json_lines(file, &run.notes), &run);
+      } catch (const std::exception& e) {
+        run.notes.push_back(file + ": unreadable (" + e.what() + ")");
+      }
     }
     if (results)
       read_eval(path, &run);
@@ -162,17 +167,23 @@ Run read_run(const std::string& path) {
       else
         read_bench(path, &run);
     } else {
-      const std::vector<json> lines = read_json_lines(path, &run.notes);
+      std::vector<json> lines;
+      try {
+        lines = read_json_lines(path, &run.notes);
+      } catch (const std::exception& e) {
+        run.notes.push_back(path + ": unreadable (" + e.what() + ")");
+      }
       if (first_line_has(lines, "ranks"))
         read_ranks(path, lines, &run);
       else if (first_line_has(lines, "episode_id"))
         read_eval(path, &run);
       else if (!lines.empty())
         read_curve(path, &run);
-      else
+      else if (run.notes.empty())
         run.notes.push_back(path + ": empty file");
     }
   } else {
+    require_regular_input(path);  // a FIFO or device: say what it is
     throw Error(path + ": no such run directory or file");
   }
   if (run.empty() && run.notes.empty())

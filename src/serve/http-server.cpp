@@ -4,7 +4,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <thread>
 
@@ -106,10 +108,11 @@ void check_server_options(const ServerOptions& o) {
     throw Error("serve: --instruction is " + std::to_string(o.instruction.size()) +
                 " bytes, more than --max-instruction-bytes " +
                 std::to_string(o.max_instruction_bytes));
-  if (o.max_image_side < 1 || o.max_body_bytes < 1 || o.threads < 1 || o.read_timeout_s <= 0 ||
-      o.write_timeout_s <= 0 || o.queue_timeout_s <= 0)
+  if (o.max_image_side < 1 || o.max_body_bytes < 1 || o.max_instruction_bytes < 1 ||
+      o.threads < 1 || o.read_timeout_s <= 0 || o.write_timeout_s <= 0 || o.queue_timeout_s <= 0)
     throw Error(
-        "serve: --max-image-side, --max-body-bytes, --threads and the timeouts must be > 0");
+        "serve: --max-image-side, --max-body-bytes, --max-instruction-bytes, --threads and the "
+        "timeouts must be > 0");
 }
 
 struct Server::Impl {
@@ -155,7 +158,7 @@ void Server::Impl::handle(const std::string& route, httplib::Response& res, F&& 
 }
 
 httplib::Server::HandlerResponse Server::Impl::admit(const httplib::Request& req,
-                                                         httplib::Response& res) {
+                                                     httplib::Response& res) {
   // Before the body is read: --max-body-bytes bounds what the server holds, so a body must
   // state its length and come uncompressed (a decoded or chunked body would escape the limit).
   const std::string encoding = req.get_header_value("Content-Encoding");
@@ -168,12 +171,16 @@ httplib::Server::HandlerResponse Server::Impl::admit(const httplib::Request& req
                               "bounds the bytes the server holds)"}});
     return httplib::Server::HandlerResponse::Handled;
   }
-  if (req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
+  std::string transfer = req.get_header_value("Transfer-Encoding");
+  std::transform(transfer.begin(), transfer.end(), transfer.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (transfer.find("chunked") != std::string::npos) {
     metrics.count_error("length_required");
     res.set_header("Connection", "close");
     reply_json(res, 411,
-               {{"error", "chunked request bodies are not taken: send Content-Length "
-                          "(at most --max-body-bytes)"}});
+               {{"error",
+                 "chunked request bodies are not taken: send Content-Length "
+                 "(at most --max-body-bytes)"}});
     return httplib::Server::HandlerResponse::Handled;
   }
   if (options.token.empty() || req.path == "/health")
@@ -279,10 +286,10 @@ void Server::Impl::create_session(const httplib::Request& req, httplib::Response
   const auto it = body.find("instruction");
   if (it == body.end() || !it->is_string() || it->get<std::string>().empty())
     throw bad_request("POST /v1/sessions: expected {\"instruction\": \"<non-empty text>\"}");
-  const auto session = open_session(
-      bounded_instruction(it->get<std::string>(), options.max_instruction_bytes,
-                          "POST /v1/sessions"),
-      "");
+  const auto session =
+      open_session(bounded_instruction(it->get<std::string>(), options.max_instruction_bytes,
+                                       "POST /v1/sessions"),
+                   "");
   reply_json(res, 201, {{"session", session->id}, {"instruction", session->instruction}});
 }
 

@@ -10,9 +10,10 @@
 namespace edgevln::train {
 
 CpuGraphs::CpuGraphs(int threads, int slots, std::string who) : who_(std::move(who)) {
+  const int count = resolve_thread_count(threads);  // refused before the backend is held
   backend_ = ggml_backend_cpu_init();
   if (!backend_) throw Error(who_ + ": cannot initialise ggml's CPU backend");
-  ggml_backend_cpu_set_n_threads(backend_, resolve_thread_count(threads));
+  ggml_backend_cpu_set_n_threads(backend_, count);
   for (int i = 0; i < slots; ++i)
     allocators_.push_back(ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_)));
 }

@@ -54,6 +54,7 @@ TEST(Cli, HugeCountsAndNonRegularFilesFailCleanly) {
                        "--context 1000000000 exceeds the model's trained context, "
                        "qwen2.context_length = 32768");
   const std::string fifo = dir + "/pipe";
+  std::filesystem::remove(fifo);
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   expect_clean_failure(run("inspect " + fifo),
                        fifo + ": is a FIFO (named pipe), expected a regular file");

@@ -418,6 +418,23 @@ TEST_F(Episodes, MergeCompleteRefusesAMissingOrUnfinishedShard) {
   EXPECT_NE(refusal("").find("two different splits"), std::string::npos);
 }
 
+TEST_F(Episodes, AResumeWithAnotherShardingIsRefused) {
+  const std::string dir = scratch_dir("resharded");
+  EvalOptions o = options(dir);
+  o.shard_count = 2;
+  o.shard_by = ShardBy::scene;
+  run_eval(o, baseline_agent_factory("forward", 0));
+  o.shard_by = ShardBy::episode;  // the default, which the run file does not record
+  try {
+    run_eval(o, baseline_agent_factory("forward", 0));
+    FAIL() << "a scene-sharded directory was resumed by episode";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("shard_by = \"scene\", which this run does not have"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(CompareRuns, ExactMcNemarIsTheTwoSidedBinomialTail) {
   EXPECT_EQ(exact_mcnemar_p(0, 0), 1);
   EXPECT_DOUBLE_EQ(exact_mcnemar_p(10, 0), 2.0 / 1024);  // 2 * 0.5^10

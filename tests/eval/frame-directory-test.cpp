@@ -76,8 +76,10 @@ TEST(FrameDirectory, CountsThatDisagreeAreRefused) {
             short_poses + "/poses.jsonl: 88 poses for the 89 frames in " + short_poses + "/frames");
   const std::string missing = copy_of_bench_episode(
       "missing-frame", [](const std::string& dir) { fs::remove(dir + "/frames/000040.png"); });
-  EXPECT_EQ(opening_error(missing),
-            missing + "/frames/000040.png: missing (the directory lists 89 frames)");
+  EXPECT_EQ(
+      opening_error(missing),
+      missing +
+          "/frames/000040.png: missing or not a regular file (the directory lists 89 frames)");
 }
 
 TEST(FrameDirectory, PosesAndIntrinsicsThePruningCannotUseAreRefused) {

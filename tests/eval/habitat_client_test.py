@@ -62,7 +62,7 @@ def check_shards_as_eval(hc, args):
           == (5, 8), "auto/N keeps N")
     check(hc.parse_shard("auto", {"SLURM_PROCID": "1", "SLURM_NTASKS": "3"}) == (1, 3),
           "auto from an srun task")
-    for bad in ("auto", "4/4", "a/2"):
+    for bad in ("auto", "4/4", "a/2", "auto/", "\u00b2/4"):
         try:
             hc.parse_shard(bad, {})
             check(False, f"--shard {bad} was accepted")

@@ -255,12 +255,12 @@ TEST(Backbone, NonFiniteOrNegativeHyperparametersAreRefusedAtLoad) {
       "'qwen2.attention.layer_norm_rms_epsilon' is nan, expected a finite value >= 0");
   expect_error(
       [&] { read_llm_config(llm_with("eps-neg", [](LlmConfig& c) { c.rms_eps = -1e-6f; })); },
-      "'qwen2.attention.layer_norm_rms_epsilon' is -0.000001");
+      "'qwen2.attention.layer_norm_rms_epsilon' is -1e-06, expected a finite value >= 0");
   expect_error(
       [&] { read_llm_config(llm_with("rope-inf", [&](LlmConfig& c) { c.rope_theta = inf; })); },
       "'qwen2.rope.freq_base' is inf, expected a finite value > 0");
   expect_error([&] { read_llm_config(llm_with("rope-0", [](LlmConfig& c) { c.rope_theta = 0; })); },
-               "'qwen2.rope.freq_base' is 0.000000, expected a finite value > 0");
+               "'qwen2.rope.freq_base' is 0, expected a finite value > 0");
   expect_error(
       [&] {
         read_vision_config(vision_with("ln-nan", [&](VisionConfig& c) { c.layer_norm_eps = nan; }));
@@ -281,7 +281,7 @@ TEST(Backbone, NonFiniteOrNegativeHyperparametersAreRefusedAtLoad) {
       [&] {
         read_vision_config(vision_with("std-0", [](VisionConfig& c) { c.image_std[0] = 0; }));
       },
-      "'clip.vision.image_std' is 0.000000, expected a finite value > 0");
+      "'clip.vision.image_std' is 0, expected a finite value > 0");
 }
 
 TEST(Backbone, SynthNeedsATokenizerFileForTheLlm) {

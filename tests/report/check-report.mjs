@@ -41,7 +41,9 @@ function expectedFigures(dir, key) {
     figures[`${key}.sr`] = 100 * mean((r) => r.success);
     figures[`${key}.osr`] = 100 * mean((r) => r.os);
     figures[`${key}.spl`] = 100 * mean((r) => r.spl);
-    figures[`${key}.ne`] = mean((r) => r.ne);
+    // NE is -1 where the goal was unreachable; the mean leaves those out (docs/evaluation.md).
+    const measured = results.filter((r) => r.ne >= 0);
+    if (measured.length > 0) figures[`${key}.ne`] = measured.reduce((s, r) => s + r.ne, 0) / measured.length;
     figures[`${key}.tl`] = mean((r) => r.tl);
     figures[`${key}.ndtw`] = 100 * mean((r) => r.ndtw);
     figures[`${key}.collisions`] = mean((r) => r.collisions);
@@ -54,20 +56,21 @@ function expectedFigures(dir, key) {
     }
   }
   const latency = fs.readdirSync(dir).filter((f) => /^latency.*\.json$/.test(f)).sort();
-  latency.forEach((f, i) => {
+  for (const f of latency) {
     const j = JSON.parse(fs.readFileSync(path.join(dir, f), 'utf8'));
     for (const [category, m] of Object.entries(j.latency))
-      if (m.steps > 0) figures[`${key}.latency.${i + 1}.${category}.total_ms`] = m.total_ms;
-  });
+      if (m.steps > 0) figures[`${key}.latency.${f}.${category}.total_ms`] = m.total_ms;
+  }
   return figures;
 }
 
+// The shown text equals the file's value rounded to as many decimals as the text has.
 function sameFigure(expected, shown) {
   if (typeof expected === 'string') return expected === shown;
   const value = Number(shown);
   if (!Number.isFinite(value)) return false;
-  // The page rounds to at most 3 decimals (1 for the per-episode means of counts).
-  return Math.abs(value - expected) <= 0.051 + 1e-9 * Math.abs(expected);
+  const decimals = shown.includes('.') ? shown.length - shown.indexOf('.') - 1 : 0;
+  return Math.abs(value - expected) <= 0.5 * 10 ** -decimals + 1e-9 * Math.abs(expected);
 }
 
 const browser = await chromium.launch({

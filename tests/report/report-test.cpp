@@ -180,10 +180,19 @@ TEST_F(Report, ReadsBenchCurvesAndRankTraces) {
   EXPECT_TRUE(r.notes.empty()) << r.notes.front();
   const std::string html = render_report({dir}, {});
   EXPECT_EQ(figure(html, "run1.bench.1.step_ms"), "3.25");
-  EXPECT_EQ(figure(html, "run1.latency.1.all.total_ms"), "3.250");
+  EXPECT_EQ(figure(html, "run1.latency." + bench::configuration_label(s.config) + ".all.total_ms"),
+            "3.250");
   EXPECT_NE(html.find("val.surface.accuracy"), std::string::npos);
   EXPECT_NE(html.find("(corrected)"), std::string::npos);
   EXPECT_NE(html.find("class=\"marker\""), std::string::npos) << "the trigger is marked";
+  // A bench file with a field of another type: the run says it cannot be shown, the page is
+  // still written.
+  nlohmann::json odd = bench::bench_json(info, {s});
+  odd["frames"] = 5;
+  write_file_atomic(dir + "/bench.json", odd.dump());
+  const std::string shown = render_report({dir}, {});
+  EXPECT_NE(shown.find("cannot be shown"), std::string::npos);
+  EXPECT_NE(shown.find("</html>"), std::string::npos);
   // A bench file of another format is a note, not a crash.
   write_file_atomic(dir + "/bench.json", "{\"format\": \"something-else\"}");
   const report::Run other = read_run(dir);

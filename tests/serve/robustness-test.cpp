@@ -118,6 +118,14 @@ TEST(Robustness, CompressedAndChunkedBodiesAreRefusedBeforeTheyAreRead) {
   EXPECT_EQ(reply.rfind("HTTP/1.1 411", 0), 0u) << reply;
   EXPECT_NE(reply.find("chunked request bodies are not taken"), std::string::npos) << reply;
   close(chunked);
+  // Header values are case-insensitive tokens.
+  const int capital = connect_to(server.port());
+  send_text(capital,
+            "POST /v1/sessions HTTP/1.1\r\nHost: robot\r\nContent-Type: application/json\r\n"
+            "Transfer-Encoding: Chunked\r\n\r\n");
+  reply = read_reply(capital);
+  EXPECT_EQ(reply.rfind("HTTP/1.1 411", 0), 0u) << reply;
+  close(capital);
   EXPECT_EQ(server.client().Get("/health")->status, 200);
 }
 

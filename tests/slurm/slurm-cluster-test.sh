@@ -156,10 +156,12 @@ done
 "${submit[@]}" "$scratch/episodes.json.gz" "$scratch/out/cancel" "${eval_args[@]}"
 read -r eval_job merge_job <"$scratch/out/cancel/slurm-jobs"
 shard1="$scratch/out/cancel/results-shard-1-of-4.jsonl"
+started=0
 for _ in $(seq 1500); do
-  [[ -f "$shard1" ]] && [[ "$(wc -l <"$shard1")" -ge 1 ]] && break
+  if [[ -f "$shard1" ]] && [[ "$(wc -l <"$shard1")" -ge 1 ]]; then started=1; break; fi
   sleep 0.2
 done
+((started)) || { echo "FAIL: task 1 wrote no result within 300 s" >&2; exit 1; }
 scancel "${eval_job}_1"
 wait_for_job "$eval_job"
 expected1="$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["expected"])' \

@@ -27,6 +27,7 @@ import base64
 import json
 import math
 import os
+import re
 import struct
 import sys
 import time
@@ -166,9 +167,10 @@ def parse_shard(shard, environ=os.environ):
     """--shard "i/N", "auto" or "auto/N" -> (i, N), as `edgevln eval` reads it: auto takes the
     index from SLURM_ARRAY_TASK_ID (else SLURM_PROCID) and, unless N is given, the count from
     SLURM_ARRAY_TASK_COUNT (else SLURM_NTASKS)."""
-    head, _, tail = shard.partition("/")
+    head, slash, tail = shard.partition("/")
+    whole = re.compile(r"[0-9]{1,9}")
     if head == "auto":
-        if tail and not (tail.isdigit() and int(tail) >= 1):
+        if slash and not (whole.fullmatch(tail) and int(tail) >= 1):
             sys.exit(f"--shard: expected auto/N with N >= 1, got {shard!r}")
         for index_var, count_var in (("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
                                      ("SLURM_PROCID", "SLURM_NTASKS")):
@@ -183,7 +185,7 @@ def parse_shard(shard, environ=os.environ):
                      "give --shard auto/N")
     else:
         index, count = head, tail
-    if not (index.isdigit() and count.isdigit() and 0 <= int(index) < int(count)):
+    if not (whole.fullmatch(index) and whole.fullmatch(count) and int(index) < int(count)):
         sys.exit(f"--shard: expected i/N with 0 <= i < N, auto or auto/N, got {shard!r}"
                  + (f" (index {index}, count {count})" if head == "auto" else ""))
     return int(index), int(count)
