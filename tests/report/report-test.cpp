@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
-#include <regex>
 
 #include "bench/report.h"
 #include "common/atomic-file.h"
@@ -95,11 +94,13 @@ TEST_F(Report, ShowsTheRunsFiguresAndTheComparison) {
 
 TEST_F(Report, EmbedsEachMapByteForByte) {
   const std::string html = render_report({run("expert")}, {});
-  const std::regex image("data:image/png;base64,([A-Za-z0-9+/=]+)\"");
+  // (std::regex recurses per character: a map's base64 overflows its stack.)
+  const std::string prefix = "data:image/png;base64,";
   std::vector<std::string> embedded;
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), image);
-       it != std::sregex_iterator(); ++it)
-    embedded.push_back(serve::decode_base64((*it)[1], "map"));
+  for (size_t at = html.find(prefix); at != std::string::npos; at = html.find(prefix, at)) {
+    at += prefix.size();
+    embedded.push_back(serve::decode_base64(html.substr(at, html.find('"', at) - at), "map"));
+  }
   const report::Run r = read_run(run("expert"));
   ASSERT_EQ(embedded.size(), r.eval->maps.size());
   ASSERT_EQ(embedded.size(), 6u);
