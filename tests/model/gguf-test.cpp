@@ -230,24 +230,21 @@ TEST(Backbone, NonFiniteOrNegativeHyperparametersAreRefusedAtLoad) {
   const LlmConfig llm = read_llm_config(GgufFile(files.llm_path));
   const VisionConfig vision = read_vision_config(GgufFile(files.vision_path));
   const auto dir = test::scratch_dir("gguf-hyperparameters");
-  const auto llm_with = [&](const std::string& name, const std::function<void(LlmConfig&)>& edit) {
-    LlmConfig c = llm;
-    edit(c);
+  // A header-only file of `config` with `edit` applied, written by `write` (the readers check
+  // the keys before any tensor).
+  const auto edited = [&](const std::string& name, auto config, const auto& edit, auto write) {
+    edit(config);
     GgufWriter w(dir + "/" + name + ".gguf");
-    write_llm_config(w, c);
+    write(w, config);
     w.write_header();
     w.finish();
     return GgufFile(dir + "/" + name + ".gguf");
   };
-  const auto vision_with = [&](const std::string& name,
-                               const std::function<void(VisionConfig&)>& edit) {
-    VisionConfig c = vision;
-    edit(c);
-    GgufWriter w(dir + "/" + name + ".gguf");
-    write_vision_config(w, c);
-    w.write_header();
-    w.finish();
-    return GgufFile(dir + "/" + name + ".gguf");
+  const auto llm_with = [&](const std::string& name, const auto& edit) {
+    return edited(name, llm, edit, write_llm_config);
+  };
+  const auto vision_with = [&](const std::string& name, const auto& edit) {
+    return edited(name, vision, edit, write_vision_config);
   };
   const float nan = std::nanf(""), inf = INFINITY;
   expect_error(
