@@ -163,7 +163,12 @@ const TensorInfo& GgufFile::require_tensor(const std::string& name,
   if (tensor->shape != expected)
     throw Error(path_ + ": tensor '" + name + "' has shape " + shape_string(tensor->shape) +
                 ", expected " + shape_string(expected));
-  if (!types.empty()) {
+  if (types.empty()) {
+    const ggml_type t = tensor->type;
+    if (!(ggml_is_quantized(t) || t == GGML_TYPE_F32 || t == GGML_TYPE_F16 || t == GGML_TYPE_BF16))
+      throw Error(path_ + ": tensor '" + name + "' has type " + ggml_type_name(t) +
+                  ", expected a float or quantized type (a weight)");
+  } else {
     bool ok = false;
     std::string allowed;
     for (auto type : types) {

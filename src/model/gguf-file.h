@@ -44,7 +44,8 @@ class GgufFile {
 
   const std::vector<TensorInfo>& tensors() const { return tensors_; }
   const TensorInfo* find_tensor(const std::string& name) const;
-  // The tensor, checked for type (any of `types`, empty = any) and ggml shape.
+  // The tensor, checked for type (any of `types`; empty = any float or quantized type, what a
+  // weight may be: an integer or F64 tensor would abort inside ggml's matmul) and ggml shape.
   const TensorInfo& require_tensor(const std::string& name, const std::vector<int64_t>& shape,
                                    const std::vector<ggml_type>& types = {}) const;
   void read_tensor_data(const TensorInfo& tensor, void* destination) const;

@@ -157,6 +157,21 @@ TEST(Gguf, KeyAndTensorErrorsNameTheField) {
   expect_error([&] { file.require_tensor("c", {1}); }, "missing tensor 'c'");
   expect_error([&] { file.require_tensor("a", {2, 3}); }, "has shape [3, 2], expected [2, 3]");
   expect_error([&] { file.require_tensor("a", {3, 2}, {GGML_TYPE_F16}); }, "expected f16");
+  // A weight stored as integers would abort in ggml's matmul: refused by name.
+  const std::string ints = test::scratch_dir("gguf-fields") + "/ints.gguf";
+  {
+    GgufWriter writer(ints);
+    writer.declare_tensor("w", GGML_TYPE_I32, {3, 2});
+    writer.write_header();
+    const int32_t w[6] = {1, 2, 3, 4, 5, 6};
+    writer.write_tensor("w", w, sizeof(w));
+    writer.finish();
+  }
+  expect_error(
+      [&] {
+        GgufFile(ints).require_tensor("w", {3, 2});
+      },
+      ints + ": tensor 'w' has type i32, expected a float or quantized type (a weight)");
 }
 
 TEST(Backbone, TrainedDecodingKeysAreReadAndValidated) {
