@@ -322,22 +322,32 @@ int run_merge_command(const std::vector<std::string>& dirs, const std::string& o
 
 CompareReport compare_runs(const std::string& a, const std::string& b) {
   const auto load = [](const std::string& p) {
-    std::map<int64_t, EpisodeResult> m;
+    std::vector<EpisodeResult> all;
     for (const std::string& f : result_files_in(p))
-      for (EpisodeResult& r : read_results_file(f, false)) m.emplace(r.episode_id, std::move(r));
+      for (EpisodeResult& r : read_results_file(f, false)) all.push_back(std::move(r));
+    return all;
+  };
+  return compare_results(load(a), load(b));
+}
+
+CompareReport compare_results(const std::vector<EpisodeResult>& a,
+                              const std::vector<EpisodeResult>& b) {
+  const auto by_id = [](const std::vector<EpisodeResult>& results) {
+    std::map<int64_t, const EpisodeResult*> m;
+    for (const EpisodeResult& r : results) m.emplace(r.episode_id, &r);
     return m;
   };
-  const auto ra = load(a), rb = load(b);
+  const auto ra = by_id(a), rb = by_id(b);
   CompareReport rep;
   std::vector<EpisodeResult> ca, cb;
   for (const auto& kv : ra) {
     const auto it = rb.find(kv.first);
     if (it == rb.end()) continue;
     ++rep.common;
-    if (kv.second.actions == it->second.actions) ++rep.same_actions;
-    ca.push_back(kv.second);
-    cb.push_back(it->second);
-    const bool sa = kv.second.success, sb = it->second.success;
+    if (kv.second->actions == it->second->actions) ++rep.same_actions;
+    ca.push_back(*kv.second);
+    cb.push_back(*it->second);
+    const bool sa = kv.second->success, sb = it->second->success;
     if (sa && sb)
       ++rep.both;
     else if (!sa && !sb)

@@ -83,6 +83,9 @@ struct CompareReport {
   EvalSummary summary_a, summary_b;  // over the common episodes
 };
 CompareReport compare_runs(const std::string& a, const std::string& b);
+// The same over results already read (an episode id found twice: the first is taken).
+CompareReport compare_results(const std::vector<EpisodeResult>& a,
+                              const std::vector<EpisodeResult>& b);
 int run_compare_command(const std::string& a, const std::string& b);
 
 // Two-sided p-value of the exact McNemar test: under "both runs succeed equally often", each

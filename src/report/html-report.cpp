@@ -125,7 +125,7 @@ void comparisons(Page& page, const std::vector<Run>& runs) {
     const Run& run = runs[evals[k]];
     const std::string key =
         "run" + std::to_string(evals[k] + 1) + ".vs_run" + std::to_string(evals.front() + 1);
-    const eval::CompareReport c = eval::compare_runs(base.path, run.path);
+    const eval::CompareReport c = eval::compare_results(base.eval->results, run.eval->results);
     page.body << "<tr>" << cell("run" + std::to_string(evals[k] + 1))
               << figure_cell(key + ".common", std::to_string(c.common))
               << figure_cell(key + ".sr_base", fixed(100 * c.summary_a.success, 2))
@@ -423,18 +423,19 @@ void run_parts(Page& page, const Run& run, const std::string& key, const ReportO
 
 // A run whose files hold something the renderer cannot show (a field of another type) gets
 // a note in place of its sections, and the rest of the report is still written.
-void run_section(Page& page, Run run, size_t index, const ReportOptions& options) {
+void run_section(Page& page, const Run& run, size_t index, const ReportOptions& options) {
   const std::string key = "run" + std::to_string(index + 1);
   page.section(key, key + ": " + run.path);
   Page part;
+  std::vector<std::string> notes = run.notes;
   try {
     run_parts(part, run, key, options);
   } catch (const std::exception& e) {
     part.body.str("");
     part.toc.str("");
-    run.notes.push_back(std::string("cannot be shown: ") + e.what());
+    notes.push_back(std::string("cannot be shown: ") + e.what());
   }
-  for (const std::string& note : run.notes)
+  for (const std::string& note : notes)
     page.body << "<p class=\"note\" data-note=\"" << key << "\">" << escape_html(note) << "</p>\n";
   page.body << part.body.str();
   page.toc << part.toc.str();
