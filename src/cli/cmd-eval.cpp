@@ -22,7 +22,14 @@ void add_eval_commands(CLI::App& app) {
   e->add_option("--split", episodes->split, "train | val_seen | val_unseen | test")
       ->capture_default_str();
   e->add_option("--count", episodes->count, "episodes (-1 = R2R-CE's split size)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](const std::string& text) {
+            return text == "-1" || (!text.empty() && text[0] != '-' && text != "0")
+                       ? std::string()
+                       : "expected -1 (the split's size) or a positive count, found " + text;
+          },
+          "-1 or > 0"));
   e->add_option("--seed", episodes->seed, "random seed")->capture_default_str();
   e->add_option("--out", episodes->out_path, "FILE.json.gz")->required();
   e->callback([episodes] { g_exit_status = eval::run_episodes_command(*episodes); });
@@ -39,7 +46,8 @@ void add_eval_commands(CLI::App& app) {
   add_model_options(v, *model, false);
   v->add_option("--out", options->out_dir, "results directory")->required();
   add_shard_options(v, *shard);
-  v->add_option("--limit", options->limit, "at most this many episodes (0 = all)");
+  v->add_option("--limit", options->limit, "at most this many episodes (0 = all)")
+      ->check(CLI::NonNegativeNumber);
   v->add_option("--seed", options->seed, "seed of the random agent")->capture_default_str();
   auto follower = std::make_shared<sim::FollowerConfig>();
   auto* tolerance =
@@ -103,7 +111,8 @@ void add_eval_commands(CLI::App& app) {
       ->capture_default_str();
   r->add_option("--out", record->out_dir, "frame directory")->required();
   r->add_option("--max-frames", record->max_frames, "stop recording after this many frames")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   add_camera_options(r, record->camera);
   r->callback([record] { g_exit_status = eval::run_record_command(*record); });
 }

@@ -1,9 +1,11 @@
+#include <cstdint>
 #include <cstdio>
 
 #include "cli/commands.h"
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
 #include "model/inspect.h"
+#include "model/weight-scan.h"
 #include "stop/head-file.h"
 
 namespace edgevln::cli {
@@ -25,7 +27,11 @@ void add_inspect_command(CLI::App& app) {
       "inspect", "Describe backbone and stop-head GGUF files and check that they fit together");
   auto paths = std::make_shared<std::vector<std::string>>();
   cmd->add_option("files", *paths, "LLM, vision and/or stop-head GGUF files")->required();
-  cmd->callback([paths] {
+  auto check_weights = std::make_shared<bool>(false);
+  cmd->add_flag("--check-weights", *check_weights,
+                "read every tensor and refuse one holding NaN or Inf (reading a file is "
+                "otherwise a scan of its small tensors only)");
+  cmd->callback([paths, check_weights] {
     std::vector<std::string> backbone, heads;
     for (const auto& p : *paths) (is_stop_head(p) ? heads : backbone).push_back(p);
     std::vector<std::string> errors;
@@ -56,6 +62,17 @@ void add_inspect_command(CLI::App& app) {
         }
       } catch (const Error& e) {
         errors.push_back(e.what());
+      }
+    }
+    if (*check_weights && errors.empty()) {
+      for (const auto& p : *paths) {
+        try {
+          const model::GgufFile file(p);
+          const int scanned = model::require_finite_weights(file, INT64_MAX);
+          std::printf("%s: %d tensors read, every value finite\n", p.c_str(), scanned);
+        } catch (const Error& e) {
+          errors.push_back(e.what());
+        }
       }
     }
     for (const auto& line : errors) std::fprintf(stderr, "error: %s\n", line.c_str());

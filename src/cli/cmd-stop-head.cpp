@@ -42,7 +42,8 @@ void add_collect_command(CLI::App* parent) {
   cmd->add_option("--out", options->run.out_dir, "collection directory (a rerun resumes)")
       ->required();
   add_shard_options(cmd, *shard);
-  cmd->add_option("--limit", options->run.limit, "at most this many episodes (0 = all)");
+  cmd->add_option("--limit", options->run.limit, "at most this many episodes (0 = all)")
+      ->check(CLI::NonNegativeNumber);
   add_camera_options(cmd, options->run.camera);
   cmd->callback([model, options, shard] {
     apply_shard_options(*shard, &options->run);

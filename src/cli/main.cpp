@@ -29,7 +29,11 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    // A usage error: exit status 2, as getopt-style tools do, and the same "error: " line as
+    // every other failure.
+    std::fprintf(stderr, "error: %s\nRun with --help for more information.\n", e.what());
+    return 2;
   } catch (const edgevln::Error& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "model/backbone-format.h"
 #include "model/gguf-file.h"
@@ -27,7 +28,9 @@ void add_model_options(CLI::App* cmd, ModelArgs& a, bool required) {
 void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   const std::string previous_group = cmd->option_defaults()->get_group();
   cmd->option_defaults()->group(kDriverOptionsGroup);
-  cmd->add_option("--context", a.context, "KV cache tokens")->capture_default_str();
+  cmd->add_option("--context", a.context, "KV cache tokens")
+      ->capture_default_str()
+      ->check(CLI::Range(16, std::numeric_limits<int>::max()));
   cmd->add_option("--threads", a.threads, "CPU threads (0 = all)");
   cmd->add_flag("--exact-attention", a.exact_attention,
                 "F32 KV cache, no flash attention (as training computes; slower)");
@@ -82,7 +85,8 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
       ->capture_default_str();
   cmd->add_option("--theta", a.driver.prune.min_kept_fraction,
                   "drop a memory frame keeping less than this fraction")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(CLI::Range(0.0f, 1.0f));
   cmd->option_defaults()->group(previous_group);
 }
 

@@ -1,6 +1,7 @@
 #include "driver/answer-decoder.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 namespace edgevln::driver {
@@ -53,6 +54,10 @@ int32_t AnswerDecoder::select(const float* logits, float* margin) const {
     for (int32_t id : action_ids_) consider(id);
     if (actions_done_ >= min_actions_) consider(end_);
   }
+  // NaN compares false, so a NaN answer would pass as the first candidate.
+  if (!std::isfinite(logits[best]))
+    throw Error("language model: the logit of the chosen token is not finite: a weight or an "
+                "input holds NaN or Inf (edgevln inspect --check-weights scans the files)");
   if (margin) *margin = std::min(*margin, logits[best] - runner_up);
   return best;
 }

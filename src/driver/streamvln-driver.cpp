@@ -90,6 +90,7 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
                 " but the LLM's embedding_length is " + std::to_string(llm.embedding_dim()));
   if (options.window_steps < 1 || options.memory_frames < 0 || options.max_new_tokens < 1)
     throw Error("driver: window_steps and max_new_tokens must be >= 1, memory_frames >= 0");
+  if (options.prune.enabled) prune::check_prune_options(options.prune);
   if (options.constrain_to_actions &&
       (options.min_chunk_actions < 1 || options.max_chunk_actions < options.min_chunk_actions))
     throw Error("driver: chunk lengths " + std::to_string(options.min_chunk_actions) + ".." +

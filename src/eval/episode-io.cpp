@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -31,6 +32,14 @@ double non_negative(const json& v, const std::string& where) {
   const double x = number(v, where);
   if (x < 0) throw Error(where + ": expected a value >= 0, found " + v.dump());
   return x;
+}
+
+// A token id, action or step count: converting a number beyond int's range is undefined.
+int int_value(const json& v, const std::string& where) {
+  const double x = number(v, where);
+  if (!(x >= std::numeric_limits<int>::min() && x <= std::numeric_limits<int>::max()))
+    throw Error(where + ": expected an integer, found " + v.dump());
+  return static_cast<int>(x);
 }
 
 int64_t id_value(const json& v, const std::string& where) {
@@ -130,6 +139,10 @@ EpisodeSet read_episodes(const std::string& path) {
     ep.scene_id = scene.get<std::string>();
     ep.start_position = vec<3>(field(e, "start_position", where), where + ".start_position");
     ep.start_rotation = vec<4>(field(e, "start_rotation", where), where + ".start_rotation");
+    if (ep.start_rotation[0] == 0 && ep.start_rotation[1] == 0 && ep.start_rotation[2] == 0 &&
+        ep.start_rotation[3] == 0)
+      throw Error(where + ".start_rotation: found [0, 0, 0, 0], expected a non-zero quaternion "
+                  "[x, y, z, w]");
     const json& goals = field(e, "goals", where);
     if (!goals.is_array() || goals.empty())
       throw Error(where + ".goals: expected a non-empty array");
@@ -139,11 +152,13 @@ EpisodeSet read_episodes(const std::string& path) {
       ep.goal_radius = non_negative(goals[0]["radius"], where + ".goals[0].radius");
     const json& ins = field(e, "instruction", where);
     const json& text = field(ins, "instruction_text", where + ".instruction");
-    if (!text.is_string()) throw Error(where + ".instruction.instruction_text: expected a string");
+    if (!text.is_string() || text.get<std::string>().empty())
+      throw Error(where + ".instruction.instruction_text: expected a non-empty string, found " +
+                  text.dump().substr(0, 40));
     ep.instruction_text = text.get<std::string>();
     if (ins.contains("instruction_tokens") && ins["instruction_tokens"].is_array())
       for (const json& t : ins["instruction_tokens"])
-        ep.instruction_tokens.push_back(static_cast<int>(number(t, where + ".instruction_tokens")));
+        ep.instruction_tokens.push_back(int_value(t, where + ".instruction_tokens"));
     if (e.contains("reference_path") && !e["reference_path"].is_null()) {
       const json& path_points = e["reference_path"];
       if (!path_points.is_array() || path_points.empty())
@@ -209,9 +224,9 @@ GroundTruthMap read_ground_truth(const std::string& path) {
     const json& v = it.value();
     if (v.contains("actions") && v["actions"].is_array())
       for (const json& a : v["actions"])
-        gt.actions.push_back(static_cast<int>(number(a, where + ".actions")));
+        gt.actions.push_back(int_value(a, where + ".actions"));
     if (v.contains("forward_steps"))
-      gt.forward_steps = static_cast<int>(number(v["forward_steps"], where + ".forward_steps"));
+      gt.forward_steps = int_value(v["forward_steps"], where + ".forward_steps");
     const json& locs = field(v, "locations", where);
     if (!locs.is_array() || locs.empty())
       throw Error(where + ".locations: expected a non-empty array of points");

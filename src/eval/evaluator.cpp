@@ -122,7 +122,11 @@ EpisodeRun run_episode(const Episode& ep, const std::vector<Point3>& gt_location
   sim::AgentState start;
   start.position = ep.start_position;
   start.yaw = sim::quaternion_to_yaw(ep.start_rotation);
-  env.reset(start, ep.goal_position);
+  try {
+    env.reset(start, ep.goal_position);
+  } catch (const Error& e) {
+    throw Error(o.episodes_path + ": episode " + std::to_string(ep.episode_id) + ": " + e.what());
+  }
   if (!std::isfinite(env.distance_to_goal()))
     throw Error(o.episodes_path + ": episode " + std::to_string(ep.episode_id) + " (" +
                 ep.scene_id + "): no path from start_position [" + point_text(ep.start_position) +
@@ -215,12 +219,8 @@ EvalSummary run_eval(const EvalOptions& o, const AgentFactory& make_agent) {
     if (done.count(ep.episode_id)) continue;
     if (!agent) agent = make_agent();
     const EpisodeRun run = run_episode(ep, gt_locations_of(ep, gt), *agent, o);
-    append_result_line(results_path, run.result);
-    done.insert(ep.episode_id);
-    results.push_back(run.result);
-    successes += run.result.success;
-    oracle += run.result.os;
-    ++finished;
+    // The map before the result line: a resume skips an episode whose line landed, so a map
+    // written after it would be lost to a kill between the two.
     if (o.write_maps) {
       const auto scene = sim::load_scene(ep.scene_id);
       sim::MapPaths paths;
@@ -231,6 +231,12 @@ EvalSummary run_eval(const EvalOptions& o, const AgentFactory& make_agent) {
       sim::write_top_down_map(o.out_dir + "/maps/" + std::to_string(ep.episode_id) + ".png",
                               scene->house, paths);
     }
+    append_result_line(results_path, run.result);
+    done.insert(ep.episode_id);
+    results.push_back(run.result);
+    successes += run.result.success;
+    oracle += run.result.os;
+    ++finished;
     bar.update(finished, successes, oracle);
   }
   bar.finish();

@@ -34,6 +34,46 @@ float finite_number(const nlohmann::json& value, const std::string& where) {
   return static_cast<float>(x);
 }
 
+Intrinsics read_intrinsics(const nlohmann::json& k, const std::string& where) {
+  const auto field = [&](const char* name) {
+    if (!k.is_object() || !k.contains(name))
+      throw Error(where + ": intrinsics: missing \"" + std::string(name) + "\"");
+    return finite_number(k[name], where + ": intrinsics." + name);
+  };
+  const Intrinsics intrinsics{field("fx"), field("fy"), field("cx"), field("cy")};
+  if (!(intrinsics.fx > 0) || !(intrinsics.fy > 0))
+    throw Error(where + ": intrinsics: focal lengths fx " + std::to_string(intrinsics.fx) +
+                ", fy " + std::to_string(intrinsics.fy) + ", expected > 0 pixels");
+  return intrinsics;
+}
+
+int image_side(const nlohmann::json& meta, const char* name, const std::string& where) {
+  if (!meta[name].is_number_unsigned() || meta[name].get<unsigned long long>() == 0 ||
+      meta[name].get<unsigned long long>() > static_cast<unsigned long long>(vision::kMaxImageSide))
+    throw Error(where + ": " + name + ": expected a whole number of pixels in 1.." +
+                std::to_string(vision::kMaxImageSide) + ", found " + meta[name].dump());
+  return meta[name].get<int>();
+}
+
+// meta.json's descriptive fields, where present, must describe what the readers assume.
+void check_meta_fields(const nlohmann::json& meta, const std::string& where) {
+  if (meta.contains("format") && meta["format"] != "edgevln-frames-v1")
+    throw Error(where + ": format: found " + meta["format"].dump() +
+                ", expected \"edgevln-frames-v1\"");
+  if (meta.contains("depth_unit") && meta["depth_unit"] != "millimetre")
+    throw Error(where + ": depth_unit: found " + meta["depth_unit"].dump() +
+                ", expected \"millimetre\" (16-bit PNG samples)");
+  if (meta.contains("depth_max_m") && !(finite_number(meta["depth_max_m"], where + ": depth_max_m") > 0))
+    throw Error(where + ": depth_max_m: found " + meta["depth_max_m"].dump() + ", expected > 0");
+  if (meta.contains("hfov_deg")) {
+    const float hfov = finite_number(meta["hfov_deg"], where + ": hfov_deg");
+    if (!(hfov > 0 && hfov < 180))
+      throw Error(where + ": hfov_deg: found " + meta["hfov_deg"].dump() +
+                  ", expected between 0 and 180 degrees");
+  }
+  if (meta.contains("intrinsics")) read_intrinsics(meta["intrinsics"], where);
+}
+
 nlohmann::json parse_json(const std::string& text, const std::string& what) {
   try {
     return nlohmann::json::parse(text);
@@ -55,6 +95,9 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
     if (meta.contains("instruction") && !meta["instruction"].is_string())
       throw Error(meta_path + ": instruction: expected a string");
     instruction_ = meta.value("instruction", std::string());
+    check_meta_fields(meta, meta_path);
+    if (meta.contains("width")) width_ = image_side(meta, "width", meta_path);
+    if (meta.contains("height")) height_ = image_side(meta, "height", meta_path);
     if (meta.contains("frame_count")) {
       if (!meta["frame_count"].is_number_unsigned())
         throw Error(meta_path + ": frame_count: expected a whole number >= 0, found " +
@@ -82,19 +125,13 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
               finite_number(m[i], where + ": camera_to_world[" + std::to_string(i) + "]");
         frame.has_pose = true;
       }
-      if (j.contains("intrinsics")) {
-        const auto& k = j["intrinsics"];
-        const auto field = [&](const char* name) {
-          if (!k.is_object() || !k.contains(name))
-            throw Error(where + ": intrinsics: missing \"" + std::string(name) + "\"");
-          return finite_number(k[name], where + ": intrinsics." + name);
-        };
-        frame.intrinsics = {field("fx"), field("fy"), field("cx"), field("cy")};
-        if (!(frame.intrinsics.fx > 0) || !(frame.intrinsics.fy > 0))
-          throw Error(where + ": intrinsics: focal lengths fx " +
-                      std::to_string(frame.intrinsics.fx) + ", fy " +
-                      std::to_string(frame.intrinsics.fy) + ", expected > 0 pixels");
-      }
+      if (j.contains("intrinsics")) frame.intrinsics = read_intrinsics(j["intrinsics"], where);
+      if (j.contains("frame") && j["frame"] != frames_.size())
+        throw Error(where + ": frame: found " + j["frame"].dump() + ", expected " +
+                    std::to_string(frames_.size()) + " (one line per frame, in frame order)");
+      if (j.contains("action") && !(j["action"].is_number_unsigned() && j["action"] <= 3))
+        throw Error(where + ": action: found " + j["action"].dump() +
+                    ", expected a VLN-CE action code 0..3");
       frames_.push_back(frame);
     }
   } else {
@@ -115,16 +152,39 @@ FrameDirectory::FrameDirectory(const std::string& dir) : dir_(dir) {
   if (on_disk > frames_.size())
     throw Error(poses_path + ": " + std::to_string(frames_.size()) + " poses for the " +
                 std::to_string(on_disk) + " frames in " + dir + "/frames");
+  // Depth is optional, but a depth/ folder that has some frames' files must have all of them.
+  size_t with_depth = 0;
+  for (size_t i = 0; i < frames_.size(); ++i)
+    with_depth += std::filesystem::exists(dir + "/depth/" + frame_name(i)) ? 1 : 0;
+  if (with_depth > 0 && with_depth < frames_.size()) {
+    size_t first_missing = 0;
+    while (std::filesystem::exists(dir + "/depth/" + frame_name(first_missing))) ++first_missing;
+    throw Error(dir + "/depth/" + frame_name(first_missing) + ": missing (depth/ holds " +
+                std::to_string(with_depth) + " of the " + std::to_string(frames_.size()) +
+                " frames' depth images)");
+  }
+  has_depth_ = with_depth > 0;
+}
+
+void FrameDirectory::require_meta_size(int width, int height, const std::string& path) const {
+  if ((width_ && width != width_) || (height_ && height != height_))
+    throw Error(path + ": " + std::to_string(width) + "x" + std::to_string(height) +
+                " pixels, expected " + std::to_string(width_) + "x" + std::to_string(height_) +
+                " (" + dir_ + "/meta.json width, height)");
 }
 
 Observation FrameDirectory::load(size_t index) const {
   const Frame& frame = frames_.at(index);
   Observation o;
-  o.rgb = vision::load_image(dir_ + "/frames/" + frame_name(index));
-  const std::string depth_path = dir_ + "/depth/" + frame_name(index);
-  if (std::filesystem::exists(depth_path)) {
+  const std::string rgb_path = dir_ + "/frames/" + frame_name(index);
+  o.rgb = vision::load_image(rgb_path);
+  require_meta_size(o.rgb.width, o.rgb.height, rgb_path);
+  if (has_depth_) {
+    const std::string depth_path = dir_ + "/depth/" + frame_name(index);
     o.depth = vision::decode_depth_png_mm(read_file(depth_path), depth_path);
     o.has_depth = true;
+    // The intrinsics are pixels of the depth image: another size would misplace every point.
+    require_meta_size(o.depth.width, o.depth.height, depth_path);
   }
   o.has_pose = frame.has_pose;
   o.camera_to_world = frame.pose;

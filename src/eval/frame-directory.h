@@ -21,6 +21,8 @@ class FrameDirectory {
   Observation load(size_t index) const;
 
  private:
+  void require_meta_size(int width, int height, const std::string& path) const;
+
   struct Frame {
     double timestamp_s = 0;
     bool has_pose = false;
@@ -29,6 +31,8 @@ class FrameDirectory {
   };
   std::string dir_;
   std::string instruction_;
+  int width_ = 0, height_ = 0;  // meta.json's image size; 0 where it states none
+  bool has_depth_ = false;      // depth/ holds a file per frame
   std::vector<Frame> frames_;
 };
 

@@ -7,6 +7,7 @@
 
 #include "gguf.h"
 #include "model/gguf-writer.h"
+#include "model/weight-scan.h"
 
 namespace edgevln::model {
 
@@ -109,6 +110,7 @@ LlmConfig read_llm_config(const GgufFile& file) {
     file.require_tensor(llm_layer_tensor(l, "ffn_up.weight"), {e, f});
     file.require_tensor(llm_layer_tensor(l, "ffn_down.weight"), {f, e});
   }
+  require_finite_weights(file, kScannedAtLoadElements);
   return c;
 }
 
@@ -135,6 +137,7 @@ VisionConfig read_vision_config(const GgufFile& file) {
   c.resize = file.get_string_or(keys::kImageResize, c.resize);
   const std::string projector = file.get_string_or(keys::kProjectorType, "mlp2x_gelu");
 
+  require_positive(file, "clip.vision.block_count", c.n_layer_stored);
   require_positive(file, "clip.vision.patch_size", c.patch_size);
   require_positive(file, "clip.vision.attention.head_count", c.n_head);
   if (c.image_size < c.patch_size)
@@ -195,6 +198,7 @@ VisionConfig read_vision_config(const GgufFile& file) {
   file.require_tensor("mm.0.bias", {h}, kFloatTypes);
   file.require_tensor("mm.2.weight", {h, d});
   file.require_tensor("mm.2.bias", {d}, kFloatTypes);
+  require_finite_weights(file, kScannedAtLoadElements);
   return c;
 }
 

@@ -15,15 +15,6 @@ bool finite_positive(float v) {
   return std::isfinite(v) && v > 0;
 }
 
-void check_options(const PruneOptions& o) {
-  if (!(std::isfinite(o.voxel_size_m) && o.voxel_size_m > 0))
-    throw Error("PruneOptions.voxel_size_m: got " + std::to_string(o.voxel_size_m) +
-                ", expected a finite size > 0 metres");
-  if (!(std::isfinite(o.max_depth_m) && o.max_depth_m > 0))
-    throw Error("PruneOptions.max_depth_m: got " + std::to_string(o.max_depth_m) +
-                ", expected a finite depth > 0 metres");
-}
-
 void check_depth(const DepthImage& d) {
   if (d.width <= 0 || d.height <= 0)
     throw Error("Observation.depth: size " + std::to_string(d.width) + "x" +
@@ -35,6 +26,21 @@ void check_depth(const DepthImage& d) {
 }
 
 }  // namespace
+
+void check_prune_options(const PruneOptions& o) {
+  if (!(std::isfinite(o.voxel_size_m) && o.voxel_size_m > 0))
+    throw Error("PruneOptions.voxel_size_m: got " + std::to_string(o.voxel_size_m) +
+                ", expected a finite size > 0 metres");
+  if (!(std::isfinite(o.max_depth_m) && o.max_depth_m > 0))
+    throw Error("PruneOptions.max_depth_m: got " + std::to_string(o.max_depth_m) +
+                ", expected a finite depth > 0 metres");
+  if (o.bucket_steps <= 0)
+    throw Error("PruneOptions.bucket_steps: got " + std::to_string(o.bucket_steps) +
+                ", expected K > 0 steps");
+  if (!(o.min_kept_fraction >= 0 && o.min_kept_fraction <= 1))
+    throw Error("PruneOptions.min_kept_fraction: got " + std::to_string(o.min_kept_fraction) +
+                ", expected θ in [0, 1]");
+}
 
 int64_t pack_voxel_key(const VoxelIndex& index) {
   for (int c : {index.x, index.y, index.z})
@@ -91,7 +97,7 @@ CellVoxels compute_cell_voxels(const Observation& observation, int grid,
   out.valid.assign(cells, false);
   out.depth_m.assign(cells, std::numeric_limits<float>::quiet_NaN());
   if (!options.enabled) return out;
-  check_options(options);
+  check_prune_options(options);
   if (!observation.has_depth) return out;
   const DepthImage& depth = observation.depth;
   check_depth(depth);

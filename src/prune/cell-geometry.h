@@ -60,6 +60,9 @@ float lower_median(std::vector<float>* values);
 // observation lacks depth, pose or usable intrinsics (fx or fy <= 0 or not finite). Throws
 // Error for grid <= 0, invalid options, or a depth image whose size is 0 or whose data does
 // not match width x height.
+// Throws edgevln::Error naming the first option out of range (voxel size, depth limit, K, θ).
+void check_prune_options(const PruneOptions& options);
+
 CellVoxels compute_cell_voxels(const Observation& observation, int grid,
                                const PruneOptions& options);
 

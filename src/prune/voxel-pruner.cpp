@@ -8,12 +8,7 @@ namespace edgevln::prune {
 namespace {
 
 void check_inputs(const std::vector<MemoryFrame>& frames, const PruneOptions& o) {
-  if (o.bucket_steps <= 0)
-    throw Error("PruneOptions.bucket_steps: got " + std::to_string(o.bucket_steps) +
-                ", expected K > 0 steps");
-  if (!(o.min_kept_fraction >= 0 && o.min_kept_fraction <= 1))
-    throw Error("PruneOptions.min_kept_fraction: got " + std::to_string(o.min_kept_fraction) +
-                ", expected θ in [0, 1]");
+  check_prune_options(o);
   for (size_t f = 0; f < frames.size(); ++f) {
     const std::string where = "prune::prune_memory: frame " + std::to_string(f);
     const CellVoxels* c = frames[f].cells;
