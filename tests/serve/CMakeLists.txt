@@ -20,3 +20,15 @@ target_compile_definitions(serve_soak_heavy_tests PRIVATE EDGEVLN_SOAK_REQUESTS=
 edgevln_add_test(serve_cli_tests serve-cli-test.cpp LABELS serve)
 target_compile_definitions(serve_cli_tests PRIVATE EDGEVLN_CLI="$<TARGET_FILE:edgevln-cli>")
 add_dependencies(serve_cli_tests edgevln-cli)
+
+# The real `edgevln serve` under concurrent sessions and dropped connections. Under the
+# sanitizers the resident set is reported, not bounded (ASan's quarantine holds freed blocks).
+set(_load_bound)
+if(EDGEVLN_SANITIZE)
+  set(_load_bound --rss-bound-mib=0)
+endif()
+add_test(NAME serve_load
+         COMMAND ${EDGEVLN_REFERENCE_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/load_test.py
+                 --edgevln $<TARGET_FILE:edgevln-cli>
+                 --model-dir ${PROJECT_SOURCE_DIR}/data/reference-model ${_load_bound})
+set_tests_properties(serve_load PROPERTIES LABELS serve TIMEOUT 600)
