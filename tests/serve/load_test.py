@@ -44,8 +44,8 @@ def percentile(values, p):
 
 
 class Load:
-    def __init__(self, port, steps, seed):
-        self.port, self.steps, self.seed = port, steps, seed
+    def __init__(self, port, steps, episode_steps, seed):
+        self.port, self.steps, self.episode_steps, self.seed = port, steps, episode_steps, seed
         self.latencies, self.failures, self.dropped = [], [], 0
         self.lock = threading.Lock()
         self.pngs = [base64.b64encode(frame(seed * 100 + i, "PNG")).decode() for i in range(8)]
@@ -66,14 +66,22 @@ class Load:
             elif timed:
                 self.latencies.append(seconds)
 
+    # A session is one episode: a driver keeps every frame of its episode for the memory, so
+    # the server's memory is flat across episodes, not within one.
     def json_session(self, index, barrier):
         connection = http.client.HTTPConnection("127.0.0.1", self.port, timeout=60)
-        status, body, _ = self.request(connection, "POST", "/v1/sessions",
-                                       json.dumps({"instruction": f"Walk to room {index}."}))
-        self.record("create", status, 0, timed=False)
-        session = json.loads(body)["session"]
         barrier.wait()
+        session = None
         for step in range(self.steps):
+            if step % self.episode_steps == 0:
+                if session:
+                    status, _, _ = self.request(connection, "DELETE", f"/v1/sessions/{session}")
+                    self.record("delete", status, 0, timed=False)
+                status, body, _ = self.request(
+                    connection, "POST", "/v1/sessions",
+                    json.dumps({"instruction": f"Walk to room {index}, episode {step}."}))
+                self.record("create", status, 0, timed=False)
+                session = json.loads(body)["session"]
             status, _, seconds = self.request(
                 connection, "POST", f"/v1/sessions/{session}/step",
                 json.dumps({"rgb": self.pngs[(index + step) % len(self.pngs)]}))
@@ -86,7 +94,8 @@ class Load:
         barrier.wait()
         boundary = "loadboundary"
         for step in range(self.steps):
-            reset = "true" if step == 0 else "false"
+            # One request advances a chunk (4 steps): an episode is episode_steps / 4 requests.
+            reset = "true" if step % max(1, self.episode_steps // 4) == 0 else "false"
             body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"image\"; "
                     f"filename=\"rgb_image\"\r\nContent-Type: image/jpg\r\n\r\n").encode()
             body += self.jpegs[step % len(self.jpegs)]
@@ -121,6 +130,8 @@ def main():
     ap.add_argument("--sessions", type=int, default=3, help="JSON-API sessions (+1 /eval_vln)")
     ap.add_argument("--steps", type=int, default=60, help="requests per session after warm-up")
     ap.add_argument("--warmup-steps", type=int, default=20)
+    ap.add_argument("--episode-steps", type=int, default=40,
+                    help="requests per /v1 session before it is deleted and a new one made")
     ap.add_argument("--rss-bound-mib", type=float, default=32,
                     help="allowed VmRSS growth after the warm-up; 0 = report only")
     ap.add_argument("--threads", type=int, default=1)
@@ -140,7 +151,7 @@ def main():
     drain.start()
 
     def run_round(steps, drop):
-        load = Load(port, steps, args.seed)
+        load = Load(port, steps, args.episode_steps, args.seed)
         barrier = threading.Barrier(args.sessions + 1)
         threads = [threading.Thread(target=load.json_session, args=(i, barrier))
                    for i in range(args.sessions)]
@@ -157,7 +168,9 @@ def main():
             dropper.join()
         return load, time.monotonic() - start
 
-    warm, _ = run_round(args.warmup_steps, drop=True)
+    # The warm-up runs whole episodes, so the measured round starts with the allocator's pools
+    # already at an episode's size.
+    warm, _ = run_round(max(args.warmup_steps, args.episode_steps), drop=True)
     rss_start = rss_kib(server.pid)
     load, wall = run_round(args.steps, drop=True)
     time.sleep(2.5)  # the read timeout, so half-sent requests are dropped before the reading
