@@ -2,6 +2,7 @@
 
 #include "common/file-kind.h"
 #include <edgevln/edgevln.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -17,11 +18,31 @@ namespace {
 std::string errno_text() {
   return std::strerror(errno);
 }
+
+// A process killed while writing leaves its partial file; each would stay, as large as the
+// file, and take a full disk's last space. Those of processes that no longer run are removed
+// before another is written.
+void remove_stale_partials(const std::string& path) {
+  const std::filesystem::path p(path);
+  const std::string prefix = p.filename().string() + ".partial.";
+  std::error_code ec;
+  const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : ".";
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string digits = name.substr(prefix.size());
+    if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    if (pid != getpid() && ::kill(pid, 0) != 0 && errno == ESRCH)
+      std::filesystem::remove(entry.path(), ec);
+  }
+}
 }  // namespace
 
 AtomicFile::AtomicFile(const std::string& path)
     : path_(path), temp_path_(path + ".partial." + std::to_string(getpid())) {
   require_replaceable_output(path_);
+  remove_stale_partials(path_);
   file_ = std::fopen(temp_path_.c_str(), "wb");
   if (!file_) throw Error(path_ + ": cannot create (" + errno_text() + ")");
 }

@@ -38,27 +38,41 @@ std::string read_maybe_gzip(const std::string& path) {
 void write_maybe_gzip(const std::string& path, const std::string& data) {
   require_replaceable_output(path);
   const std::string tmp = path + ".tmp";
+  // A failed write (a full disk) says why and takes its temporary away with it, so that the
+  // space it held is free again and no reader finds it.
+  const auto fail = [&](const std::string& what) {
+    const std::string why = std::strerror(errno ? errno : EIO);
+    std::remove(tmp.c_str());
+    throw Error(path + ": " + what + " (" + why + ")");
+  };
+  errno = 0;
   if (ends_with(path, ".gz")) {
     gzFile f = gzopen(tmp.c_str(), "wb6");
-    if (!f) throw Error(tmp + ": cannot open for writing");
+    if (!f) fail("cannot open " + tmp + " for writing");
     size_t done = 0;
     while (done < data.size()) {
       const unsigned chunk = static_cast<unsigned>(std::min<size_t>(data.size() - done, 1u << 20));
       if (gzwrite(f, data.data() + done, chunk) != static_cast<int>(chunk)) {
+        const int saved = errno;
         gzclose(f);
-        throw Error(tmp + ": gzip write failed");
+        errno = saved;
+        fail("gzip write failed");
       }
       done += chunk;
     }
-    if (gzclose(f) != Z_OK) throw Error(tmp + ": gzip close failed");
+    if (gzclose(f) != Z_OK) fail("gzip close failed");
   } else {
     FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f) throw Error(tmp + ": cannot open for writing");
+    if (!f) fail("cannot open " + tmp + " for writing");
     const bool ok = std::fwrite(data.data(), 1, data.size(), f) == data.size();
-    if (std::fclose(f) != 0 || !ok) throw Error(tmp + ": write failed");
+    const int saved = errno;
+    if (std::fclose(f) != 0 || !ok) {
+      if (!ok) errno = saved;
+      fail("write failed");
+    }
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw Error(path + ": cannot rename the temporary file into place");
+    fail("cannot rename the temporary file into place");
 }
 
 bool file_exists(const std::string& path) {

@@ -2,7 +2,9 @@
 
 #include <zlib.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <string>
 
 #include "common/file-kind.h"
@@ -82,11 +84,23 @@ std::vector<uint8_t> encode_png_gray16(int width, int height, const std::vector<
 void write_file_bytes(const std::string& path, const std::vector<uint8_t>& bytes) {
   require_replaceable_output(path);
   const std::string tmp = path + ".tmp";
+  // A failed write (a full disk) says why and takes its temporary away with it.
+  const auto fail = [&](const std::string& what) {
+    const std::string why = std::strerror(errno ? errno : EIO);
+    std::remove(tmp.c_str());
+    throw Error(path + ": " + what + " (" + why + ")");
+  };
+  errno = 0;
   FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw Error(path + ": cannot open for writing");
-  const size_t n = std::fwrite(bytes.data(), 1, bytes.size(), f);
-  const bool ok = n == bytes.size() && std::fclose(f) == 0;
-  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) throw Error(path + ": write failed");
+  if (!f) fail("cannot open for writing");
+  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  const int saved = errno;
+  if (std::fclose(f) != 0 || !written) {
+    if (!written) errno = saved;
+    fail("write failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    fail("cannot rename the temporary file into place");
 }
 
 void write_png_rgb8(const std::string& path, int width, int height,

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
 
@@ -32,6 +33,9 @@ struct Progress {
   // The size of the data those epochs trained on (a resume must collect the same); -1: not
   // recorded (no epoch done yet, or a state.json from before this field).
   int64_t sequences = -1;
+  // The trainer's optimizer step when this was written, the checkpoint's if it is not ahead;
+  // -1: a state.json from before this field.
+  int64_t step = -1;
 };
 
 Progress read_progress(const std::string& path) {
@@ -42,6 +46,7 @@ Progress read_progress(const std::string& path) {
     p.round = j.at("round").get<int>();
     p.epochs_done = j.at("epochs_done").get<int>();
     if (j.contains("sequences")) p.sequences = j.at("sequences").get<int64_t>();
+    if (j.contains("step")) p.step = j.at("step").get<int64_t>();
   } catch (const nlohmann::json::exception& e) {
     throw Error(path + ": " + e.what() + " (expected {\"round\": N, \"epochs_done\": N})");
   }
@@ -51,7 +56,37 @@ Progress read_progress(const std::string& path) {
 void write_progress(const std::string& path, const Progress& p) {
   nlohmann::json j{{"round", p.round}, {"epochs_done", p.epochs_done}};
   if (p.sequences >= 0) j["sequences"] = p.sequences;
+  if (p.step >= 0) j["step"] = p.step;
   write_file_atomic(path, j.dump() + "\n");
+}
+
+// The curve as far as `p` got: a command killed after it wrote a line but before state.json
+// moved on writes that line again when it resumes. Kept: earlier rounds, and of the resumed
+// round its epochs done and, when one is done, its collection line.
+void keep_curve_of(const std::string& path, const Progress& p) {
+  if (!fs::exists(path)) return;
+  const std::string text = read_file(path);
+  std::string kept;
+  for (size_t start = 0; start < text.size();) {
+    size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(start, end - start);
+    start = end + 1;
+    if (line.empty()) continue;
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(line);
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(path + ": a line that is not JSON (" + e.what() + ")");
+    }
+    const int round = j.value("round", -1);
+    const bool keep =
+        round < p.round ||
+        (round == p.round && j.contains("epoch") && j["epoch"].get<int>() <= p.epochs_done) ||
+        (round == p.round && j.contains("collect") && p.epochs_done > 0);
+    if (keep) kept += line + "\n";
+  }
+  if (kept != text) write_file_atomic(path, kept);
 }
 
 void append_curve(const std::string& path, const nlohmann::json& line) {
@@ -148,13 +183,25 @@ nlohmann::json invocation_json(const ImitationRunOptions& o, const Progress& res
       {"wall_s", wall_s >= 0 ? nlohmann::json(wall_s) : nlohmann::json()}};
 }
 
+// Replaced whole, as every other file here: a reader never sees half a model.
+void copy_file_atomic(const std::string& from, const std::string& to) {
+  std::ifstream in(from, std::ios::binary);
+  if (!in) throw Error(from + ": cannot open for reading");
+  AtomicFile out(to);
+  std::vector<char> buffer(1 << 20);
+  while (in) {
+    in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+    out.write(buffer.data(), static_cast<size_t>(in.gcount()));
+  }
+  if (in.bad()) throw Error(from + ": read failed");
+  out.commit();
+}
+
 // The trained pair: the last round's LLM and the frozen vision.
 void copy_trained_pair(const ImitationRunOptions& o) {
   const std::string last = round_dir(o.out_dir, o.rounds - 1);
-  fs::copy_file(last + "/llm.gguf", fs::path(o.out_dir) / "llm.gguf",
-                fs::copy_options::overwrite_existing);
-  fs::copy_file(o.vision, fs::path(o.out_dir) / "vision.gguf",
-                fs::copy_options::overwrite_existing);
+  copy_file_atomic(last + "/llm.gguf", (fs::path(o.out_dir) / "llm.gguf").string());
+  copy_file_atomic(o.vision, (fs::path(o.out_dir) / "vision.gguf").string());
 }
 
 void write_recipe(const std::string& path, const nlohmann::json& invocations) {
@@ -190,7 +237,7 @@ int run_imitation(const ImitationRunOptions& o) {
   const std::string state_path = (fs::path(o.out_dir) / "state.json").string();
   const std::string checkpoint_path = (fs::path(o.out_dir) / "checkpoint.gguf").string();
   const std::string curve_path = (fs::path(o.out_dir) / "curve.jsonl").string();
-  const Progress resume = read_progress(state_path);
+  Progress resume = read_progress(state_path);
   const std::string recipe_path = (fs::path(o.out_dir) / "recipe.json").string();
   nlohmann::json invocations = read_invocations(recipe_path);  // a bad file fails here
 
@@ -219,7 +266,22 @@ int run_imitation(const ImitationRunOptions& o) {
   topt.candidates = builder.candidate_tokens();
   topt.keyframe_weight = o.keyframe_weight;
   auto trainer = BackboneTrainer::create(o.init_llm, topt);
-  if (resume.round > 0 || resume.epochs_done > 0) trainer->load_checkpoint(checkpoint_path);
+  // An epoch saves its checkpoint, then state.json: a command killed between the two left a
+  // checkpoint one epoch ahead (with no state.json at all after the first epoch).
+  const bool have_state = fs::exists(state_path);
+  if (resume.round > 0 || resume.epochs_done > 0 || (!have_state && fs::exists(checkpoint_path))) {
+    trainer->load_checkpoint(checkpoint_path);
+    const int64_t recorded = have_state ? resume.step : 0;
+    if (recorded >= 0 && trainer->step() != recorded) {
+      if (trainer->step() < recorded)
+        throw Error(checkpoint_path + ": optimizer step " + std::to_string(trainer->step()) +
+                    ", expected " + std::to_string(recorded) + " as " + state_path +
+                    " records (a checkpoint older than the run's state)");
+      ++resume.epochs_done;
+      resume.step = trainer->step();
+    }
+  }
+  keep_curve_of(curve_path, resume);
 
   eval::EvalOptions rollout;
   rollout.camera = o.camera;
@@ -317,9 +379,12 @@ int run_imitation(const ImitationRunOptions& o) {
         line["val_accuracy"] = v.accuracy;
         line["val_keyframe_accuracy"] = v.keyframe_accuracy;
       }
-      trainer->save_checkpoint(checkpoint_path);
-      write_progress(state_path, {round, epoch + 1, static_cast<int64_t>(data.size())});
+      // The line before the checkpoint: a resume keeps it when the checkpoint landed and
+      // drops it when not (keep_curve_of), so the curve never misses an epoch.
       append_curve(curve_path, line);
+      trainer->save_checkpoint(checkpoint_path);
+      write_progress(state_path,
+                     {round, epoch + 1, static_cast<int64_t>(data.size()), trainer->step()});
     }
 
     const std::string dir = round_dir(o.out_dir, round);
@@ -348,7 +413,7 @@ int run_imitation(const ImitationRunOptions& o) {
                                   {"spl", s.spl},
                                   {"ne", s.ne}}}});
     }
-    write_progress(state_path, {round + 1, 0});
+    write_progress(state_path, {round + 1, 0, -1, trainer->step()});
   }
 
   copy_trained_pair(o);
