@@ -22,3 +22,5 @@ foreach(domain common model vision llm driver prune stop sim eval telemetry benc
     add_subdirectory(${domain})
   endif()
 endforeach()
+
+add_subdirectory(faults)

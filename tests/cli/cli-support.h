@@ -1,6 +1,7 @@
 // Running the real `edgevln` executable from a test: its exit status and output.
 #pragma once
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
@@ -60,6 +61,47 @@ inline void kill_when(std::vector<std::string> args, const std::function<bool()>
   kill(pid, SIGKILL);
   int status = 0;
   waitpid(pid, &status, 0);
+}
+
+// How a run that kill_after started ended.
+struct KilledRun {
+  bool killed = false;  // SIGKILL found it running
+  int status = -1;      // its exit status when it ended by itself first
+};
+
+// Starts the executable with `args`, its stdout and stderr appended to `log`, and kills it with
+// SIGKILL after `delay_s` seconds unless it has ended by then.
+inline KilledRun kill_after(std::vector<std::string> args, double delay_s, const std::string& log) {
+  KilledRun result;
+  args.insert(args.begin(), EDGEVLN_CLI);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&files, 1, 2);
+  pid_t pid = 0;
+  const int spawned = posix_spawn(&pid, EDGEVLN_CLI, &files, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&files);
+  EXPECT_EQ(spawned, 0) << EDGEVLN_CLI;
+  if (spawned != 0) return result;
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::microseconds(static_cast<int64_t>(delay_s * 1e6));
+  int status = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (waitpid(pid, &status, WNOHANG) == pid) {
+      result.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      return result;
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &status, 0);
+  result.killed = WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
+  if (!result.killed)
+    result.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return result;
 }
 
 // Exit status 1 with one "error: " line holding `fragment`.
