@@ -93,7 +93,11 @@ void convert_to_f32(StDtype dtype, const uint8_t* data, size_t count, float* out
 
 SafetensorsFile::SafetensorsFile(const std::string& path) : path_(path) {
   require_regular_input(path);
-  file_ = std::fopen(path.c_str(), "rb");
+  // Owned here until the header is accepted: a throwing constructor runs no destructor, and a
+  // refused file must not stay open.
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> owned(std::fopen(path.c_str(), "rb"),
+                                                        &std::fclose);
+  file_ = owned.get();
   if (!file_) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
   std::error_code ec;
   const uint64_t file_size = fs::file_size(path, ec);
@@ -158,6 +162,7 @@ SafetensorsFile::SafetensorsFile(const std::string& path) : path_(path) {
   }
   std::sort(tensors_.begin(), tensors_.end(),
             [](const StTensor& a, const StTensor& b) { return a.offset < b.offset; });
+  owned.release();
 }
 
 SafetensorsFile::~SafetensorsFile() {
