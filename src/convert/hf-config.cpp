@@ -3,8 +3,10 @@
 #include "common/file-kind.h"
 #include <edgevln/edgevln.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 namespace fs = std::filesystem;
@@ -42,6 +44,26 @@ T value_or(const json& j, const char* key, T fallback) {
   return j[key].get<T>();
 }
 
+// An integer field of type T: get<T> converts a float or an out-of-range number silently, and a
+// float beyond T's range with undefined behaviour. Written as 20 or 20.0.
+template <typename T>
+T integer(const json& v, const std::string& where) {
+  constexpr auto lo = std::numeric_limits<T>::min();
+  constexpr auto hi = std::numeric_limits<T>::max();
+  const bool fits = v.is_number_unsigned()
+                        ? v.get<uint64_t>() <= static_cast<uint64_t>(hi)
+                        : v.is_number_integer() && v.get<int64_t>() >= static_cast<int64_t>(lo) &&
+                              v.get<int64_t>() <= static_cast<int64_t>(hi);
+  if (fits) return v.get<T>();
+  if (v.is_number_float()) {
+    const double x = v.get<double>();
+    if (x == std::floor(x) && x >= static_cast<double>(lo) && x < static_cast<double>(hi) + 1.0)
+      return static_cast<T>(x);
+  }
+  throw Error(where + ": found " + v.dump().substr(0, 40) + ", expected an integer in " +
+              std::to_string(lo) + ".." + std::to_string(hi));
+}
+
 }  // namespace
 
 std::string dtype_for_torch_dtype(const std::string& t) {
@@ -67,7 +89,10 @@ HfCheckpointConfig read_checkpoint_config(const std::string& dir) {
     l.kv_heads = j.contains("num_key_value_heads") ? need_u32(j, "num_key_value_heads", file)
                                                    : l.heads;
     l.vocab = need_u32(j, "vocab_size", file);
-    l.context = value_or<uint32_t>(j, "max_position_embeddings", 32768);
+    l.context = j.contains("max_position_embeddings") && !j["max_position_embeddings"].is_null()
+                    ? integer<uint32_t>(j["max_position_embeddings"],
+                                        file + ": field 'max_position_embeddings'")
+                    : 32768;
     l.rms_eps = value_or<float>(j, "rms_norm_eps", 1e-6f);
     l.rope_theta = value_or<float>(j, "rope_theta", 1e4f);  // Hugging Face's Qwen2 default
     l.tied_embeddings = value_or<bool>(j, "tie_word_embeddings", false);
@@ -125,7 +150,8 @@ HfCheckpointConfig read_checkpoint_config(const std::string& dir) {
     }
     if (v.layers < 2) throw Error(file + ": the vision tower needs at least 2 layers");
     v.feature_layer = v.layers - 1;  // StreamVLN: del encoder.layers[-1:], take hidden_states[-1]
-    if (j.contains("mm_hidden_size") && j["mm_hidden_size"].get<uint32_t>() != v.hidden)
+    if (j.contains("mm_hidden_size") &&
+        integer<uint32_t>(j["mm_hidden_size"], file + ": field 'mm_hidden_size'") != v.hidden)
       throw Error(file + ": field 'mm_hidden_size' is " +
                   std::to_string(j["mm_hidden_size"].get<uint32_t>()) +
                   ", expected the vision tower's hidden size " + std::to_string(v.hidden));
@@ -145,14 +171,18 @@ HfCheckpointConfig read_checkpoint_config(const std::string& dir) {
       if (g.contains("temperature") && g["temperature"].is_number())
         gen.temperature = g["temperature"].get<float>();
       if (g.contains("top_p") && g["top_p"].is_number()) gen.top_p = g["top_p"].get<float>();
-      if (g.contains("top_k") && g["top_k"].is_number()) gen.top_k = g["top_k"].get<int32_t>();
+      if (g.contains("top_k") && g["top_k"].is_number())
+        gen.top_k = integer<int32_t>(g["top_k"], gen_path.string() + ": field 'top_k'");
       if (g.contains("do_sample") && g["do_sample"].is_boolean())
         gen.do_sample = g["do_sample"].get<bool>();
       if (g.contains("eos_token_id")) {
-        if (g["eos_token_id"].is_array())
-          gen.eos_token_ids = g["eos_token_id"].get<std::vector<int32_t>>();
-        else if (g["eos_token_id"].is_number_integer())
-          gen.eos_token_ids = {g["eos_token_id"].get<int32_t>()};
+        const std::string where = gen_path.string() + ": field 'eos_token_id'";
+        if (g["eos_token_id"].is_array()) {
+          for (const json& id : g["eos_token_id"])
+            gen.eos_token_ids.push_back(integer<int32_t>(id, where));
+        } else if (g["eos_token_id"].is_number_integer()) {
+          gen.eos_token_ids = {integer<int32_t>(g["eos_token_id"], where)};
+        }
       }
     } catch (const nlohmann::json::exception& e) {
       throw Error(gen_path.string() + ": unexpected field type: " + e.what());
@@ -174,19 +204,21 @@ HfTokenizer read_checkpoint_tokenizer(const std::string& dir) {
     if (fs::exists(vocab_json)) {
       t.vocab_file = vocab_json.string();
       const json v = read_json(vocab_json);
-      for (auto it = v.begin(); it != v.end(); ++it) t.base[it->get<int64_t>()] = it.key();
+      for (auto it = v.begin(); it != v.end(); ++it)
+        t.base[integer<int64_t>(*it, t.vocab_file + ": '" + it.key() + "'")] = it.key();
     }
     if (fs::exists(tokenizer_json)) {
       const json tj = read_json(tokenizer_json);
       if (t.base.empty() && tj.contains("model") && tj["model"].contains("vocab")) {
         t.vocab_file = tokenizer_json.string();
         for (auto it = tj["model"]["vocab"].begin(); it != tj["model"]["vocab"].end(); ++it)
-          t.base[it->get<int64_t>()] = it.key();
+          t.base[integer<int64_t>(*it, t.vocab_file + ": model.vocab '" + it.key() + "'")] =
+              it.key();
       }
       if (tj.contains("added_tokens"))
         for (const auto& a : tj["added_tokens"])
-          t.added[a.at("id").get<int64_t>()] = {a.at("content").get<std::string>(),
-                                                value_or<bool>(a, "special", false)};
+          t.added[integer<int64_t>(a.at("id"), tokenizer_json.string() + ": added_tokens id")] = {
+              a.at("content").get<std::string>(), value_or<bool>(a, "special", false)};
     }
     if (fs::exists(config_json)) {
       const json cj = read_json(config_json);
