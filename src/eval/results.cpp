@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -91,22 +92,43 @@ EpisodeResult result_from_json(const std::string& line, const std::string& where
     if (!j.contains(k)) throw Error(where + ": missing field \"" + k + "\"");
     return j[k];
   };
+  // get<int> converts a float beyond the type's range with undefined behaviour: an integer
+  // field holds an integer in range (written as 12 or 12.0).
+  const auto whole = [&](const json& v, const char* k, int64_t lo, int64_t hi) -> int64_t {
+    if (v.is_number_unsigned()
+            ? v.get<uint64_t>() <= static_cast<uint64_t>(hi)
+            : v.is_number_integer() && v.get<int64_t>() >= lo && v.get<int64_t>() <= hi)
+      return v.get<int64_t>();
+    if (v.is_number_float()) {
+      const double x = v.get<double>();
+      if (x == std::floor(x) && x >= static_cast<double>(lo) && x < static_cast<double>(hi) + 1.0)
+        return static_cast<int64_t>(x);
+    }
+    throw Error(where + ": field \"" + k + "\": found " + v.dump().substr(0, 40) +
+                ", expected an integer in " + std::to_string(lo) + ".." + std::to_string(hi));
+  };
+  constexpr int64_t kIntMin = std::numeric_limits<int>::min();
+  constexpr int64_t kIntMax = std::numeric_limits<int>::max();
+  constexpr int64_t kInt64Min = std::numeric_limits<int64_t>::min();
+  constexpr int64_t kInt64Max = std::numeric_limits<int64_t>::max();
   EpisodeResult r;
   try {
     r.scene_id = need("scene_id").get<std::string>();
-    r.episode_id = need("episode_id").get<int64_t>();
+    r.episode_id = whole(need("episode_id"), "episode_id", kInt64Min, kInt64Max);
     r.success = need("success").get<double>() > 0.5;
     r.spl = need("spl").get<double>();
     r.os = need("os").get<double>() > 0.5;
     r.ne = need("ne").get<double>();
-    r.steps = need("steps").get<int>();
+    r.steps = static_cast<int>(whole(need("steps"), "steps", kIntMin, kIntMax));
     r.episode_instruction = j.value("episode_instruction", "");
-    r.trajectory_id = j.value("trajectory_id", static_cast<int64_t>(0));
+    if (j.contains("trajectory_id"))
+      r.trajectory_id = whole(j["trajectory_id"], "trajectory_id", kInt64Min, kInt64Max);
     r.tl = j.value("tl", 0.0);
     r.ndtw = j.value("ndtw", 0.0);
     r.geodesic_distance = j.value("geodesic_distance", 0.0);
     r.stop_called = j.value("stop_called", false);
-    r.collisions = j.value("collisions", 0);
+    if (j.contains("collisions"))
+      r.collisions = static_cast<int>(whole(j["collisions"], "collisions", kIntMin, kIntMax));
     r.agent = j.value("agent", "");
     r.wall_s = j.value("wall_s", 0.0);
     for (char c : j.value("actions", std::string())) r.actions.push_back(c - '0');

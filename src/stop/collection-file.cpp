@@ -176,15 +176,23 @@ CollectionMeta CollectionMeta::from_json(const json& j, const std::string& where
   m.llm_sha256 = text(b, "llm_sha256", where);
   m.vision = text(b, "vision", where);
   m.vision_sha256 = text(b, "vision_sha256", where);
-  m.llm_width = static_cast<int>(integer(b, "llm_width", where));
-  m.llm_layers = static_cast<int>(integer(b, "llm_layers", where));
-  m.tower_width = static_cast<int>(integer(b, "tower_width", where));
-  if (m.llm_width < 1 || m.tower_width < 1 || m.llm_layers < 1)
-    throw Error(where + ": backbone widths and layers must be >= 1");
+  // Bounded so that a decision row's floats (taps x llm_width + tower_width) fit an int: the
+  // widths a stop head reads (head-config's limit), distinct taps of at most 4096 layers.
+  const auto bounded = [&](const char* key, int64_t max) {
+    const int64_t v = integer(b, key, where);
+    if (v < 1 || v > max)
+      throw Error(where + ": field 'backbone." + key + "': found " + std::to_string(v) +
+                  ", expected 1.." + std::to_string(max));
+    return static_cast<int>(v);
+  };
+  m.llm_width = bounded("llm_width", 1 << 16);
+  m.llm_layers = bounded("llm_layers", 4096);
+  m.tower_width = bounded("tower_width", 1 << 16);
   for (const json& t : array(j, "tap_layers", where)) {
-    if (!t.is_number_integer() || t.get<int>() < 1 || t.get<int>() >= m.llm_layers)
-      throw Error(where + ": field 'tap_layers': found " + t.dump() + ", expected 1.." +
-                  std::to_string(m.llm_layers - 1));
+    if (!t.is_number_integer() || t.get<int64_t>() < 1 || t.get<int64_t>() >= m.llm_layers ||
+        std::find(m.tap_layers.begin(), m.tap_layers.end(), t.get<int>()) != m.tap_layers.end())
+      throw Error(where + ": field 'tap_layers': found " + t.dump() +
+                  ", expected distinct layers 1.." + std::to_string(m.llm_layers - 1));
     m.tap_layers.push_back(t.get<int>());
   }
   m.run = member(j, "run", where);
