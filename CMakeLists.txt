@@ -15,12 +15,22 @@ set(EDGEVLN_CUDA_ARCHITECTURES "87;80;86;89;90" CACHE STRING
 set(EDGEVLN_LLAMA_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/third_party/llama.cpp" CACHE PATH
     "llama.cpp checkout to build against (default: the pinned bundle fetched by scripts/fetch-llama.sh)")
 option(EDGEVLN_SANITIZE "Build EdgeVLN's own code with ASan+UBSan" OFF)
+option(EDGEVLN_FUZZ "Build the parsers' libFuzzer targets (tests/fuzz) under ASan+UBSan; needs clang" OFF)
 option(EDGEVLN_WARNINGS_AS_ERRORS "Fail the build on a warning in EdgeVLN's own code" OFF)
 option(EDGEVLN_BUILD_TESTS "Build the test suite" ON)
 option(EDGEVLN_BUILD_BENCH "Build the benchmarks" ON)
 option(EDGEVLN_GGML_ALL_NATIVE "Let a native x86 build give ggml AMX and AVX512-FP16 (cmake/llama.cmake: why not)" OFF)
 
 include(GNUInstallDirs)
+if(EDGEVLN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "EDGEVLN_FUZZ=ON needs clang (libFuzzer), found ${CMAKE_CXX_COMPILER_ID}: "
+                        "configure with -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  if(NOT EDGEVLN_BUILD_TESTS)
+    message(FATAL_ERROR "EDGEVLN_FUZZ=ON builds tests/fuzz: it needs EDGEVLN_BUILD_TESTS=ON")
+  endif()
+endif()
 include(cmake/llama.cmake)
 include(cmake/warnings.cmake)
 

@@ -4,13 +4,15 @@ ASAN_BUILD ?= build-asan
 ARM_BUILD ?= build-arm
 ARM_CHECK_ARGS ?=
 GCC11_BUILD ?= build-gcc11
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 20
 JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
 LAUNCHER := $(if $(shell command -v ccache),-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 CMAKE_ARGS ?=
 PREFIX ?= /usr/local
 
-.PHONY: deps build demo test asan arm-check gcc11-check slurm-check microbench install format clean
+.PHONY: deps build demo test asan arm-check gcc11-check slurm-check fuzz microbench install format clean
 
 deps:
 	scripts/install-deps.sh
@@ -57,6 +59,15 @@ gcc11-check: deps
 slurm-check: build
 	scripts/install-deps.sh --slurm
 	cd $(BUILD) && ctest --output-on-failure -L slurm
+
+# Every parser's libFuzzer target for FUZZ_SECONDS each under ASan+UBSan, built with clang
+# (llama.cpp itself uninstrumented); fails on any crash (docs/building.md, "Fuzzing").
+fuzz:
+	scripts/install-deps.sh --fuzz
+	cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_C_COMPILER=clang \
+	  -DCMAKE_CXX_COMPILER=clang++ -DEDGEVLN_FUZZ=ON -DEDGEVLN_BUILD_BENCH=OFF $(LAUNCHER) $(CMAKE_ARGS)
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz-targets
+	scripts/fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
 microbench: build
 	bench/microbenchmarks.sh $(BUILD)

@@ -10,4 +10,11 @@ function(edgevln_target_flags target)
                                              -fno-sanitize-recover=undefined)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
+  # libFuzzer's coverage instrumentation on our code, so mutations follow its branches; the fuzz
+  # targets add -fsanitize=fuzzer themselves (tests/fuzz), which brings libFuzzer's main.
+  if(EDGEVLN_FUZZ)
+    target_compile_options(${target} PRIVATE -g -fsanitize=fuzzer-no-link,address,undefined
+                                             -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
 endfunction()

@@ -3,19 +3,22 @@
 # pinned llama.cpp source (scripts/fetch-llama.sh). Safe to run again: it skips what is there.
 # --arm adds the aarch64 cross toolchain, qemu-user and the arm64 libraries (make arm-check);
 # --gcc11 adds g++-11, JetPack 6's compiler (make gcc11-check); --slurm adds munge, slurmctld,
-# slurmd and Slurm's client commands (make slurm-check). Chromium and the pinned playwright-core
+# slurmd and Slurm's client commands (make slurm-check); --fuzz adds clang and its compiler-rt
+# (libFuzzer, ASan, UBSan) for the fuzz targets (make fuzz). Chromium and the pinned playwright-core
 # (tests/report/package-lock.json) are for the report's browser test.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 arm=0
 gcc11=0
 slurm=0
+fuzz=0
 for arg in "$@"; do
   case "$arg" in
     --arm) arm=1 ;;
     --gcc11) gcc11=1 ;;
     --slurm) slurm=1 ;;
-    *) echo "install-deps.sh: unknown option $arg (expected --arm, --gcc11 or --slurm)" >&2; exit 2 ;;
+    --fuzz) fuzz=1 ;;
+    *) echo "install-deps.sh: unknown option $arg (expected --arm, --gcc11, --slurm or --fuzz)" >&2; exit 2 ;;
   esac
 done
 packages=(
@@ -27,6 +30,7 @@ packages=(
 )
 ((gcc11)) && packages+=(g++-11)
 ((slurm)) && packages+=(munge slurmctld slurmd slurm-client)
+((fuzz)) && packages+=(clang libclang-rt-14-dev)
 if ((arm)); then
   packages+=(crossbuild-essential-arm64 qemu-user)
   # The arm64 builds of the libraries that ship compiled code or per-architecture files.

@@ -24,3 +24,5 @@ foreach(domain common model vision llm driver prune stop sim eval telemetry benc
 endforeach()
 
 add_subdirectory(faults)
+
+add_subdirectory(fuzz)
