@@ -68,9 +68,14 @@ struct RuntimeOptions {
   int gpu_layers = 0;       // LLM layers offloaded to a GPU backend (when built with one)
   bool vision_gpu = false;  // run the vision tower on the GPU backend (when built with one)
   // CPU: let llama.cpp repack the weights it has faster kernels for (Q4_0, IQ4_NL, ...) into a
-  // second buffer. Faster matmuls, but the mapped file pages it read stay resident too, so the
-  // resident memory holds those weights twice (docs/benchmarking.md).
+  // buffer of their own: faster matmuls. Were the file mapped, the pages read for the repack
+  // would stay resident beside it (docs/benchmarking.md), hence weight_loading.
   bool repack_weights = true;
+  // How the LLM's weights come into memory. automatic: read into memory when the CPU repacks
+  // them (a mapped file's pages, read for the repack, would stay resident beside the repacked
+  // copy), mapped otherwise (GPU layers, no repacking: the file pages are the only copy).
+  enum class WeightLoading { automatic, mapped, read };
+  WeightLoading weight_loading = WeightLoading::automatic;
 };
 
 // Phase timings of one call, milliseconds.

@@ -37,6 +37,11 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->add_flag("--vision-gpu", a.vision_gpu, "run the vision tower on the GPU backend");
   cmd->add_flag("--no-repack", a.no_repack,
                 "CPU: keep weights only in the mapped file (no repacked copy; slower matmuls)");
+  cmd->add_option("--load", a.load,
+                  "auto | mmap | read: map the LLM file, or read it into memory (auto: read when "
+                  "the CPU repacks weights, so they are held once)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "mmap", "read"}));
   cmd->add_option("--tap-layer", a.tap_layers,
                   "HF hidden_states indices to tap, e.g. 20,24 (the stop head's is added)")
       ->delimiter(',');
@@ -186,6 +191,9 @@ LoadedBackbone load_models(const ModelArgs& a) {
   runtime.gpu_layers = a.gpu_layers;
   runtime.vision_gpu = a.vision_gpu;
   runtime.repack_weights = !a.no_repack;
+  runtime.weight_loading = a.load == "mmap"   ? RuntimeOptions::WeightLoading::mapped
+                           : a.load == "read" ? RuntimeOptions::WeightLoading::read
+                                              : RuntimeOptions::WeightLoading::automatic;
   LanguageModel::Options llm_options;
   llm_options.context = a.context;
   llm_options.tap_layers = taps;

@@ -18,6 +18,7 @@ namespace edgevln::cli {
 struct ModelArgs {
   std::string model, vision;
   std::string strategy = "fast";
+  std::string load = "auto";  // --load: auto | mmap | read
   int context = 4096, threads = 0, gpu_layers = 0;
   bool vision_gpu = false, no_prune = false, no_repack = false, exact_attention = false,
        full_head = false;

@@ -176,6 +176,14 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   llama_model_params mp = llama_model_default_params();
   mp.n_gpu_layers = runtime.gpu_layers;
   mp.use_extra_bufts = runtime.repack_weights;
+  using Loading = RuntimeOptions::WeightLoading;
+  const bool read = runtime.weight_loading == Loading::read ||
+                    (runtime.weight_loading == Loading::automatic && runtime.repack_weights &&
+                     runtime.gpu_layers == 0);
+  // Otherwise llama.cpp's own choice: it maps unless a device cannot use a mapped file.
+  mp.load_mode = read ? LLAMA_LOAD_MODE_NONE
+                      : runtime.weight_loading == Loading::mapped ? LLAMA_LOAD_MODE_MMAP
+                                                                  : LLAMA_LOAD_MODE_AUTO;
   model_ = llama_model_load_from_file(path.c_str(), mp);
   if (!model_) throw Error(path + ": llama.cpp could not load the model");
   vocab_ = llama_model_get_vocab(model_);

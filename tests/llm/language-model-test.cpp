@@ -265,3 +265,27 @@ TEST(LanguageModel, RestrictedLogitsAreTheFullHeadsValues) {
     EXPECT_THROW(llm->restrict_logits({vocab}), Error);
   }
 }
+
+// Reading the weights into memory instead of mapping the file changes where they live, not
+// what is computed: the same logits, bit for bit, with and without repacking.
+TEST(LanguageModel, ReadAndMappedWeightsGiveTheSameLogits) {
+  const std::string shipped = std::string(EDGEVLN_REFERENCE_MODEL) + "/llm.gguf";  // Q4_0 layers
+  const auto prompt = driver::first_turn("Go to the kitchen.", {}, frame_rows(16, 0.3f), false);
+  using Loading = RuntimeOptions::WeightLoading;
+  std::vector<std::vector<float>> logits;
+  for (const bool repack : {true, false}) {
+    for (const Loading loading : {Loading::mapped, Loading::read, Loading::automatic}) {
+      LanguageModel::Options options;
+      options.context = 1024;
+      RuntimeOptions runtime;
+      runtime.threads = 1;
+      runtime.repack_weights = repack;
+      runtime.weight_loading = loading;
+      auto llm = LanguageModel::load(shipped, options, runtime);
+      llm->append(prompt, LogitRows{1, 0});
+      logits.emplace_back(llm->logit_row(0), llm->logit_row(0) + llm->vocab_size());
+    }
+  }
+  for (size_t i = 1; i < 3; ++i) EXPECT_EQ(logits[i], logits[0]) << "repacked, loading " << i;
+  for (size_t i = 4; i < 6; ++i) EXPECT_EQ(logits[i], logits[3]) << "not repacked, loading " << i;
+}
