@@ -23,6 +23,5 @@ foreach(domain common model vision llm driver prune stop sim eval telemetry benc
   endif()
 endforeach()
 
-add_subdirectory(faults)
-
 add_subdirectory(fuzz)
+add_subdirectory(faults)
