@@ -30,13 +30,15 @@ demo: build
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) -LE heavy $(CTEST_ARGS) && rm -rf test-tmp
 
-# Our own code under ASan+UBSan (llama.cpp itself is built without them).
+# Our own code under ASan+UBSan (llama.cpp itself is built without them). The kill -9 trials
+# (label faults) run in `make test` only: they check what the disk holds after a kill, which the
+# sanitizers do not change, and they are the longest suite.
 asan: deps
 	cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DEDGEVLN_SANITIZE=ON \
 	  -DEDGEVLN_BUILD_BENCH=OFF $(LAUNCHER) $(CMAKE_ARGS)
 	cmake --build $(ASAN_BUILD) -j $(JOBS)
 	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
-	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -LE heavy \
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j $(JOBS) -LE 'heavy|faults' \
 	  && rm -rf test-tmp
 
 # The Jetson's CPU, emulated: an aarch64 cross build (armv8.2-a+dotprod+fp16), the numeric
