@@ -43,7 +43,7 @@ asan: deps
 
 # The Jetson's CPU, emulated: an aarch64 cross build (armv8.2-a+dotprod+fp16), the numeric
 # suites under qemu-aarch64, and the shipped model's actions compared with this machine's
-# (docs/building.md, "For a Jetson"). ARM_CHECK_ARGS=--quick is CI's bounded subset.
+# (docs/building.md, "For a Jetson"). ARM_CHECK_ARGS=--quick is the bounded subset.
 arm-check: build
 	scripts/install-deps.sh --arm
 	scripts/arm-check.sh $(ARM_CHECK_ARGS) $(BUILD) $(ARM_BUILD)
