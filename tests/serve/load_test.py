@@ -66,8 +66,8 @@ class Load:
             elif timed:
                 self.latencies.append(seconds)
 
-    # A session is one episode: a driver keeps every frame of its episode for the memory, so
-    # the server's memory is flat across episodes, not within one.
+    # A session is one episode: memory grows within an episode (about 5 KB a step), so
+    # flatness is measured across episodes.
     def json_session(self, index, barrier):
         connection = http.client.HTTPConnection("127.0.0.1", self.port, timeout=60)
         barrier.wait()
