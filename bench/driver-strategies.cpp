@@ -1,66 +1,96 @@
-// The driver's two strategies side by side on the same backbone and the same recorded frames:
-// amortized step time, decode steps and prefill tokens per generation, frame cache memory,
-// tap cost and pruning ratio.
+// The driver's three strategies side by side on the same backbone and the same recorded frames:
+// time to action per model call (the wall time from the frame handed to the driver to the
+// action returned: p50 / p95 / max, window starts apart from the calls within a window), the
+// compute per step (background work included), decode steps and prefill tokens per generation,
+// redone calls, frame cache memory and pruning ratio.
+//
 // Usage: bench-driver-strategies LLM VISION FRAMES_DIR [TAP_LAYER [REPEATS [exact]]]
-// (`exact`: F32 KV cache without flash attention, LanguageModel::Options::exact_attention)
-// The repeats alternate faithful and fast, so that both see the same machine load; each
-// strategy's median repeat is reported.
+//          [--action-period-ms MS] [--redo-margin X] [--strategies LIST]
+// `exact`: F32 KV cache without flash attention (LanguageModel::Options::exact_attention).
+// --action-period-ms: how long the robot takes to execute one action; the replay waits that
+// long after each step, and the pipelined strategy works meanwhile (default 500: a legged
+// robot walking 25 cm at 0.5 m/s or turning 15 degrees at 30 degrees/s; docs/driver.md).
+// --redo-margin: DriverOptions::redo_margin (default: calibrated). --strategies: a comma list
+// of faithful, fast, pipelined (default all three). The repeats alternate the strategies, so
+// that all see the same machine load; each strategy's median repeat is reported. Exit 1 when
+// a strategy's actions differ from the first one's.
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <thread>
 
 #include "eval/frame-directory.h"
+#include "telemetry/phase-stats.h"
 
 namespace {
 
 struct Totals {
-  double step_ms = 0, vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0;
-  int steps = 0, generations = 0, decode_steps = 0, prefill_tokens = 0, encodings = 0;
+  double step_ms = 0, compute_ms = 0, vision_ms = 0, prefill_ms = 0, decode_ms = 0, redo_ms = 0,
+         wait_ms = 0, background_ms = 0;
+  int steps = 0, generations = 0, decode_steps = 0, prefill_tokens = 0, encodings = 0, redone = 0;
   long tokens_in = 0, tokens_kept = 0;
   size_t peak_cache = 0;
+  std::vector<double> window_start_ms, within_window_ms;  // time to action per call
   std::vector<edgevln::Action> actions;
   std::vector<float> margins;  // per step: the call's decision margin (inf without a call)
 };
 
 Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& frames,
-              const std::vector<edgevln::Observation>& observations) {
+              const std::vector<edgevln::Observation>& observations,
+              std::chrono::milliseconds action_period) {
   Totals t;
   driver.reset(frames.instruction());
   for (const auto& o : observations) {
     const auto r = driver.step(o);
+    const auto& ms = r.timings;
     t.actions.push_back(r.action);
     t.margins.push_back(r.decision_margin);
     ++t.steps;
-    t.step_ms += r.timings.total_ms;
-    t.vision_ms += r.timings.vision_ms;
-    t.prefill_ms += r.timings.prefill_ms;
-    t.decode_ms += r.timings.decode_ms;
-    t.prune_ms += r.timings.prune_ms;
-    t.tap_ms += r.timings.tap_ms;
+    t.step_ms += ms.total_ms;
+    t.compute_ms += ms.total_ms - ms.wait_ms + ms.background_ms;
+    t.vision_ms += ms.vision_ms;
+    t.prefill_ms += ms.prefill_ms;
+    t.decode_ms += ms.decode_ms;
+    t.redo_ms += ms.redo_ms;
+    t.wait_ms += ms.wait_ms;
+    t.background_ms += ms.background_ms;
     t.generations += r.generated;
+    t.redone += r.redone;
     t.decode_steps += r.decode_steps;
     t.encodings += r.frames_encoded;
     t.prefill_tokens += r.prefill_tokens;
     t.tokens_in += r.prune.tokens_in;
     t.tokens_kept += r.prune.tokens_kept;
+    if (r.generated)
+      (r.window_start ? t.window_start_ms : t.within_window_ms).push_back(ms.total_ms);
     const auto m = driver.memory();
     t.peak_cache = std::max(t.peak_cache, m.cached_embedding_bytes + m.cached_image_bytes);
+    std::this_thread::sleep_for(action_period);  // the robot executes the action
   }
+  driver.pause_background();  // a job for a window the replay never reaches is not waited for
+  driver.resume_background();
   return t;
 }
 
-void print(const char* name, const Totals& t) {
+void print(const std::string& name, const Totals& t) {
+  std::vector<double> calls = t.window_start_ms;
+  calls.insert(calls.end(), t.within_window_ms.begin(), t.within_window_ms.end());
   std::printf(
-      "%-9s %6.1f ms/step  vision %6.1f  prefill %6.1f  decode %6.1f  prune %5.2f  tap %5.2f"
-      "  | %2d gen, %d encodings, %.2f decode steps/gen, %.1f prefill tokens/gen, cache %.1f MB, "
-      "pruned %.1f %%\n",
-      name, t.step_ms / t.steps, t.vision_ms / t.steps, t.prefill_ms / t.steps,
-      t.decode_ms / t.steps, t.prune_ms / t.steps, t.tap_ms / t.steps, t.generations, t.encodings,
-      static_cast<double>(t.decode_steps) / t.generations,
+      "%-9s time to action p50/p95/max ms: all calls %s | window starts %s | within windows %s\n"
+      "%-9s compute %.1f ms/step (foreground %.1f, background %.1f, waited %.1f, redo %.1f) "
+      "vision %.1f prefill %.1f decode %.1f | %d gen, %d redone, %d encodings, %.2f decode "
+      "steps/gen, %.1f prefill tokens/gen, cache %.1f MB, pruned %.1f %%\n",
+      name.c_str(), edgevln::telemetry::latency_summary(calls).c_str(),
+      edgevln::telemetry::latency_summary(t.window_start_ms).c_str(),
+      edgevln::telemetry::latency_summary(t.within_window_ms).c_str(), "", t.compute_ms / t.steps,
+      t.step_ms / t.steps, t.background_ms / t.steps, t.wait_ms / t.steps, t.redo_ms / t.steps,
+      t.vision_ms / t.steps, t.prefill_ms / t.steps, t.decode_ms / t.steps, t.generations, t.redone,
+      t.encodings, static_cast<double>(t.decode_steps) / t.generations,
       static_cast<double>(t.prefill_tokens) / t.generations,
       static_cast<double>(t.peak_cache) / 1e6,
       t.tokens_in ? 100.0 * static_cast<double>(t.tokens_in - t.tokens_kept) /
@@ -68,64 +98,117 @@ void print(const char* name, const Totals& t) {
                   : 0.0);
 }
 
+double p95_of_calls(const Totals& t) {
+  std::vector<double> calls = t.window_start_ms;
+  calls.insert(calls.end(), t.within_window_ms.begin(), t.within_window_ms.end());
+  return edgevln::telemetry::percentile(calls, 0.95);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 4) {
+  std::vector<std::string> positional;
+  int action_period_ms = 500;
+  float redo_margin = -1.0f;
+  std::string strategy_list = "faithful,fast,pipelined";
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if ((arg == "--action-period-ms" || arg == "--redo-margin" || arg == "--strategies") &&
+        i + 1 < argc) {
+      const std::string value = argv[++i];
+      if (arg == "--action-period-ms") action_period_ms = std::atoi(value.c_str());
+      if (arg == "--redo-margin") redo_margin = std::strtof(value.c_str(), nullptr);
+      if (arg == "--strategies") strategy_list = value;
+    } else {
+      positional.push_back(arg);
+    }
+  }
+  if (positional.size() < 3 || action_period_ms < 0) {
     std::fprintf(stderr,
-                 "usage: %s LLM.gguf VISION.gguf FRAMES_DIR [TAP_LAYER [REPEATS [exact]]]\n",
+                 "usage: %s LLM.gguf VISION.gguf FRAMES_DIR [TAP_LAYER [REPEATS [exact]]] "
+                 "[--action-period-ms MS] [--redo-margin X] [--strategies LIST]\n",
                  argv[0]);
     return 2;
   }
   try {
-    const edgevln::eval::FrameDirectory frames(argv[3]);
+    const edgevln::eval::FrameDirectory frames(positional[2]);
     std::vector<edgevln::Observation> observations;
     for (size_t i = 0; i < frames.size(); ++i) observations.push_back(frames.load(i));
     edgevln::LanguageModel::Options llm_options;
-    if (argc > 4 && std::atoi(argv[4]) != -1) llm_options.tap_layers = {std::atoi(argv[4])};
-    const int repeats = std::max(1, argc > 5 ? std::atoi(argv[5]) : 1);
-    llm_options.exact_attention = argc > 6 && std::string(argv[6]) == "exact";
-    auto llm = edgevln::LanguageModel::load(argv[1], llm_options);
-    auto vision = edgevln::VisionEncoder::load(argv[2]);
+    if (positional.size() > 3 && std::atoi(positional[3].c_str()) != -1)
+      llm_options.tap_layers = {std::atoi(positional[3].c_str())};
+    const int repeats = std::max(1, positional.size() > 4 ? std::atoi(positional[4].c_str()) : 1);
+    llm_options.exact_attention = positional.size() > 5 && positional[5] == "exact";
+    auto llm = edgevln::LanguageModel::load(positional[0], llm_options);
+    auto vision = edgevln::VisionEncoder::load(positional[1]);
     edgevln::DriverOptions options;
     // Random weights answer what a trained StreamVLN answers: chunks of exactly 4 actions.
     options.constrain_to_actions = true;
     options.min_chunk_actions = options.max_chunk_actions = 4;
-    options.strategy = edgevln::DriverOptions::Strategy::Faithful;
-    auto faithful_driver = edgevln::Driver::create(*vision, *llm, options);
-    options.strategy = edgevln::DriverOptions::Strategy::Fast;
-    auto fast_driver = edgevln::Driver::create(*vision, *llm, options);
-    std::printf("%s + %s, %zu frames from %s, %d repeats%s\n", argv[1], argv[2], frames.size(),
-                argv[3], repeats, llm_options.exact_attention ? ", exact attention" : "");
-    std::vector<Totals> faithful_runs, fast_runs;
-    for (int r = 0; r < repeats; ++r) {
-      faithful_runs.push_back(replay(*faithful_driver, frames, observations));
-      fast_runs.push_back(replay(*fast_driver, frames, observations));
+    options.redo_margin = redo_margin;
+    std::vector<std::string> names;
+    std::vector<std::unique_ptr<edgevln::Driver>> drivers;
+    for (size_t start = 0; start <= strategy_list.size();) {
+      const size_t comma = std::min(strategy_list.find(',', start), strategy_list.size());
+      names.push_back(strategy_list.substr(start, comma - start));
+      options.strategy = edgevln::strategy_from_name(names.back());
+      drivers.push_back(edgevln::Driver::create(*vision, *llm, options));
+      start = comma + 1;
     }
-    auto median = [](std::vector<Totals> runs) {
-      std::sort(runs.begin(), runs.end(),
+    std::printf("%s + %s, %zu frames from %s, %d repeats%s, action period %d ms\n",
+                positional[0].c_str(), positional[1].c_str(), frames.size(), positional[2].c_str(),
+                repeats, llm_options.exact_attention ? ", exact attention" : "", action_period_ms);
+    for (size_t s = 0; s < drivers.size(); ++s)
+      if (names[s] != "faithful")
+        std::printf("%s: redo margin %.4g\n", names[s].c_str(),
+                    static_cast<double>(drivers[s]->options().redo_margin));
+    std::vector<std::vector<Totals>> runs(drivers.size());
+    for (int r = 0; r < repeats; ++r)
+      for (size_t s = 0; s < drivers.size(); ++s)
+        runs[s].push_back(
+            replay(*drivers[s], frames, observations, std::chrono::milliseconds(action_period_ms)));
+    auto median = [](std::vector<Totals> of) {
+      std::sort(of.begin(), of.end(),
                 [](const Totals& a, const Totals& b) { return a.step_ms < b.step_ms; });
-      return runs[runs.size() / 2];
+      return of[of.size() / 2];
     };
-    const Totals faithful = median(faithful_runs), fast = median(fast_runs);
+    const auto& reference = runs[0][0];
     bool same = true;
-    for (const auto& run : faithful_runs) same = same && run.actions == faithful.actions;
-    for (const auto& run : fast_runs) same = same && run.actions == faithful.actions;
-    print("faithful", faithful);
-    print("fast", fast);
-    // Where the actions part, show how close the greedy decision was: rounding flips near-ties.
-    for (size_t i = 0; i < fast.actions.size() && i < faithful.actions.size(); ++i) {
-      if (fast.actions[i] == faithful.actions[i]) continue;
-      size_t call = i;
-      while (call > 0 && !std::isfinite(faithful.margins[call])) --call;
-      std::printf(
-          "actions part at step %zu (call at step %zu): decision margin %.3g faithful, "
-          "%.3g fast\n",
-          i, call, faithful.margins[call], fast.margins[call]);
-      break;
+    std::vector<Totals> medians;
+    for (size_t s = 0; s < drivers.size(); ++s) {
+      for (const auto& run : runs[s]) same = same && run.actions == reference.actions;
+      medians.push_back(median(runs[s]));
+      print(names[s], medians.back());
+      // Where the actions part, show how close the greedy decision was.
+      const Totals& t = medians.back();
+      for (size_t i = 0; i < t.actions.size() && i < reference.actions.size(); ++i) {
+        if (t.actions[i] == reference.actions[i]) continue;
+        size_t call = i;
+        while (call > 0 && !std::isfinite(reference.margins[call])) --call;
+        std::printf(
+            "  actions part from %s's at step %zu (call at step %zu): decision margin "
+            "%.3g there, %.3g here\n",
+            names[0].c_str(), i, call, static_cast<double>(reference.margins[call]),
+            static_cast<double>(t.margins[call]));
+        break;
+      }
     }
-    std::printf("fast/faithful amortized step time (medians): %.3f; same actions: %s\n",
-                fast.step_ms / faithful.step_ms, same ? "yes" : "NO");
+    for (size_t s = 1; s < drivers.size(); ++s)
+      std::printf(
+          "%s/%s (medians): amortized step time %.3f, compute per step %.3f, p95 time "
+          "to action %.3f\n",
+          names[s].c_str(), names[0].c_str(), medians[s].step_ms / medians[0].step_ms,
+          medians[s].compute_ms / medians[0].compute_ms,
+          p95_of_calls(medians[s]) / p95_of_calls(medians[0]));
+    for (size_t s = 0; s < drivers.size(); ++s) {
+      const auto& t = medians[s];
+      if (t.window_start_ms.empty() || t.within_window_ms.empty()) continue;
+      std::printf("%s: median window-start / median within-window time to action %.3f\n",
+                  names[s].c_str(),
+                  edgevln::telemetry::percentile(t.window_start_ms, 0.5) /
+                      edgevln::telemetry::percentile(t.within_window_ms, 0.5));
+    }
+    std::printf("same actions: %s\n", same ? "yes" : "NO");
     return same ? 0 : 1;
   } catch (const edgevln::Error& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

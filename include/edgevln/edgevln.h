@@ -262,8 +262,22 @@ struct DriverOptions {
   enum class Strategy {
     Faithful,  // StreamVLN's own loop: re-encode memory images, full prefill, token-by-token decode
     Fast,      // cached embeddings, prefix reuse, drafted chunk verified in one batch; same actions
+    // Fast, and what can be done before a model call is done on a thread of the driver's own
+    // while the robot executes its chunk: memory frames are encoded as they arrive, and the
+    // next window's prefix (system prompt, instruction, memory frames) is prefilled once its
+    // last memory frame has arrived. The same turns, tokens and positions; a call waits only
+    // for a background job already running (its `timings.wait_ms`).
+    Pipelined,
   };
   Strategy strategy = Strategy::Fast;
+  // Fast and pipelined: a call whose decision margin (StepResult::decision_margin) falls below
+  // this bound is redone the way the faithful strategy computes it (its cache rebuilt from the
+  // window's turns, its answer decoded token by token), and the rest of its window is computed
+  // that way, so that rounding cannot make the strategies part. Negative: calibrated when the
+  // driver is created, from the measured difference between batched and single-row logits on a
+  // probe turn (options() then holds the bound); each episode raises it to what its redos
+  // measure. 0: never redo.
+  float redo_margin = -1.0f;
   int window_steps =
       32;  // num_frames: the KV cache is dropped when the step index reaches a multiple
   int memory_frames = 8;    // num_history
@@ -289,15 +303,23 @@ struct DriverOptions {
   PruneOptions prune;
 };
 
+// "faithful", "fast", "pipelined"; strategy_from_name throws naming the expected words.
+const char* strategy_name(DriverOptions::Strategy strategy);
+DriverOptions::Strategy strategy_from_name(const std::string& name);
+
 // `base` with the decoding an LLM file was trained with: its edgevln.driver.* keys (answer
 // grammar, chunk lengths; written by `edgevln train-backbone`) replace those fields, the rest of
 // `base` stays, as do the fields whose key the file lacks. Throws naming the file and key where
 // a value is out of range.
 DriverOptions trained_driver_options(const std::string& llm_path, DriverOptions base = {});
 
+// total_ms is the step's wall time: from the frame handed to step() to the action returned,
+// the time to action. The pipelined strategy also reports the background work that ended
+// since the previous step (background_ms, not part of total_ms) and how long a call waited for
+// a running job (wait_ms, part of total_ms); redo_ms is the faithful redo of a close decision.
 struct StepTimings {
   double vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0, stop_head_ms = 0,
-         total_ms = 0;
+         total_ms = 0, redo_ms = 0, wait_ms = 0, background_ms = 0;
 };
 
 struct StepResult {
@@ -315,6 +337,12 @@ struct StepResult {
   // best other allowed token (infinite when the grammar left no choice). Near 0, rounding can
   // flip the choice.
   float decision_margin = std::numeric_limits<float>::infinity();
+  // The answer was computed the faithful strategy's way because of DriverOptions::redo_margin:
+  // the call's decision margin fell below it (the answer, margin and features are then the
+  // redo's; the counters above and prefill/decode timings stay the first attempt's), or an
+  // earlier call of the window was redone, after which the window stays faithful (the counters
+  // are then the faithful computation's).
+  bool redone = false;
   PruneStats prune;
   StepTimings timings;
   // At a model call, per LanguageModel::tap_layers(): the mean of the current frame's tapped
@@ -333,6 +361,7 @@ struct StepResult {
 // Memory the driver holds for an episode, reported so it can be bounded.
 struct DriverMemory {
   size_t cached_embedding_bytes = 0, cached_image_bytes = 0, frames = 0;
+  size_t redo_log_bytes = 0;  // the window's image rows, kept for a faithful redo
 };
 
 // Drives one episode at a time: observations in, one action per step out (StreamVLN's turn
@@ -351,6 +380,12 @@ class Driver {
   virtual StepResult step(const Observation& observation) = 0;
   virtual DriverMemory memory() const = 0;
   virtual const DriverOptions& options() const = 0;
+  // Pipelined strategy: pause_background() returns once no background job runs and holds the
+  // later ones back until resume_background(), so that another user can have the models (edgevln
+  // serve, before it swaps the LLM's cache to another session). A step() in between runs its
+  // call without background work. Other strategies: no-ops.
+  virtual void pause_background() = 0;
+  virtual void resume_background() = 0;
 };
 
 }  // namespace edgevln

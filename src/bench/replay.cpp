@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <memory>
 #include <optional>
+#include <thread>
 
 #include "common/elapsed.h"
 #include "telemetry/gpu-memory.h"
@@ -121,6 +122,8 @@ RepeatMeasurement measure_replay(Driver& driver, const eval::FrameDirectory& fra
       m.gpu_used_peak_bytes = std::max(*m.gpu_used_peak_bytes, *gpu_used_bytes());
     if (tty || (i + 1) % 25 == 0 || i + 1 == count)
       std::fprintf(stderr, "%s  step %zu/%zu%s", tty ? "\r" : "", i + 1, count, tty ? "" : "\n");
+    std::this_thread::sleep_for(
+        std::chrono::duration<double, std::milli>(options.action_period_ms));
   }
   m.replay_seconds = ms_since(start) / 1e3;
   std::optional<telemetry::EnergyReport> run;

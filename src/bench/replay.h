@@ -26,6 +26,8 @@ struct ReplayOptions {
   std::size_t max_frames = 0;  // replay only the first N frames; 0 = all
   double idle_seconds = 5;     // idle draw sampled before the replay (when a sensor exists)
   double power_rate_hz = 200;  // sampler rate (>= 100, docs/telemetry.md)
+  // Waited after each step, as the robot executes the action; the replay's energy includes it.
+  double action_period_ms = 0;
   telemetry::DetectOptions sensors;
 };
 

@@ -216,6 +216,7 @@ nlohmann::json bench_json(const BenchInfo& info, const std::vector<ConfigSummary
           {"residency_tolerance", info.residency_tolerance},
           {"idle_seconds", info.idle_seconds},
           {"power_rate_hz", info.power_rate_hz},
+          {"action_period_ms", info.action_period_ms},
           {"configs", configs}};
 }
 

@@ -20,6 +20,7 @@ struct BenchInfo {
   double residency_tolerance = 0;
   double idle_seconds = 0;
   double power_rate_hz = 0;
+  double action_period_ms = 0;
 };
 
 // Power columns read "absent" when no sensor gave a whole-board reading, never 0.

@@ -124,9 +124,7 @@ std::vector<Configuration> expand_sweep(SweepAxes axes) {
   }
   require_distinct(pairs, "backbones");
   require_distinct(labels, "backbone labels");
-  for (const auto& s : axes.strategies)
-    if (s != "fast" && s != "faithful")
-      throw Error("--strategy: expected fast or faithful, got '" + s + "'");
+  for (const auto& s : axes.strategies) strategy_from_name(s);
   require_distinct(axes.strategies, "--strategy");
   for (int layers : axes.gpu_layers) {
     if (layers < 0) throw Error("--gpu-layers: expected >= 0, got " + std::to_string(layers));

@@ -32,6 +32,7 @@ struct ReplayArgs {
   size_t max_frames = 0;
   double idle_seconds = 5;
   double power_rate_hz = 200;
+  double action_period_ms = 0;
 };
 
 void add_replay_options(CLI::App* cmd, ReplayArgs& a) {
@@ -46,13 +47,19 @@ void add_replay_options(CLI::App* cmd, ReplayArgs& a) {
   cmd->add_option("--power-rate", a.power_rate_hz, "power sampling rate, Hz")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--action-period-ms", a.action_period_ms,
+                  "wait this long after each step, as a robot executing the action would (the "
+                  "pipelined strategy works meanwhile; 500 models a legged robot)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
 }
 
 std::vector<std::string> replay_words(const ReplayArgs& a) {
-  return {"--frames",       a.frames,
-          "--max-frames",   std::to_string(a.max_frames),
-          "--idle-seconds", std::to_string(a.idle_seconds),
-          "--power-rate",   std::to_string(a.power_rate_hz)};
+  return {"--frames",           a.frames,
+          "--max-frames",       std::to_string(a.max_frames),
+          "--idle-seconds",     std::to_string(a.idle_seconds),
+          "--power-rate",       std::to_string(a.power_rate_hz),
+          "--action-period-ms", std::to_string(a.action_period_ms)};
 }
 
 bool has_gpu_device() {
@@ -130,6 +137,7 @@ void add_bench_config_command(CLI::App& app) {
     options.max_frames = replay->max_frames;
     options.idle_seconds = replay->idle_seconds;
     options.power_rate_hz = replay->power_rate_hz;
+    options.action_period_ms = replay->action_period_ms;
     const auto measured =
         bench::measure_replay(*backbone.driver, frames, std::move(before), options);
     write_file_atomic(*result, nlohmann::json(measured).dump());
@@ -263,10 +271,14 @@ void add_bench_command(CLI::App& app) {
     std::printf("power mode and clocks: %s\n",
                 telemetry::power_mode_summary(rows.front().power_mode).c_str());
     if (!out->empty()) {
-      bench::BenchInfo info{replay->frames,       steps,
-                            frames.instruction(), *repeats,
-                            *tolerance,           replay->idle_seconds,
-                            replay->power_rate_hz};
+      bench::BenchInfo info{replay->frames,
+                            steps,
+                            frames.instruction(),
+                            *repeats,
+                            *tolerance,
+                            replay->idle_seconds,
+                            replay->power_rate_hz,
+                            replay->action_period_ms};
       write_file_atomic(*out + "/bench.csv", bench::summary_csv(rows));
       write_file_atomic(*out + "/phases.csv", bench::phases_csv(rows));
       write_file_atomic(*out + "/bench.json", bench::bench_json(info, rows).dump(2) + "\n");

@@ -9,6 +9,7 @@
 #include "common/atomic-file.h"
 #include "driver/step-json.h"
 #include "eval/frame-directory.h"
+#include "telemetry/phase-stats.h"
 
 namespace edgevln::cli {
 
@@ -34,7 +35,8 @@ void add_run_command(CLI::App& app) {
     backbone.driver->reset(text);
     std::string lines;
     double total_ms = 0;
-    int steps = 0, generations = 0, decode_steps = 0;
+    int steps = 0, generations = 0, decode_steps = 0, redone = 0;
+    std::vector<double> window_start_ms, within_window_ms;  // time to action per call
     for (size_t i = 0; i < directory.size(); ++i) {
       const auto step = backbone.driver->step(directory.load(i));
       lines += driver::step_json(step).dump() + "\n";
@@ -42,6 +44,9 @@ void add_run_command(CLI::App& app) {
       ++steps;
       generations += step.generated;
       decode_steps += step.decode_steps;
+      redone += step.redone;
+      if (step.generated)
+        (step.window_start ? window_start_ms : within_window_ms).push_back(step.timings.total_ms);
       if (isatty(fileno(stderr)) || (i + 1) % 25 == 0)
         std::fprintf(stderr, "%sstep %zu/%zu  %s%s", isatty(fileno(stderr)) ? "\r" : "", i + 1,
                      directory.size(), action_name(step.action),
@@ -60,6 +65,11 @@ void add_run_command(CLI::App& app) {
         generations, total_ms / std::max(1, steps),
         generations ? static_cast<double>(decode_steps) / generations : 0.0, memory.frames,
         memory.cached_embedding_bytes, memory.cached_image_bytes);
+    std::printf(
+        "time to action p50/p95/max: window starts %s, within windows %s; %d of %d "
+        "calls redone the faithful way\n",
+        telemetry::latency_summary(window_start_ms).c_str(),
+        telemetry::latency_summary(within_window_ms).c_str(), redone, generations);
   });
 }
 

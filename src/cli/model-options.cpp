@@ -18,7 +18,9 @@ void add_model_options(CLI::App* cmd, ModelArgs& a, bool required) {
     model->required();
     vision->required();
   }
-  cmd->add_option("--strategy", a.strategy, "fast | faithful")->capture_default_str();
+  cmd->add_option("--strategy", a.strategy,
+                  "fast | faithful | pipelined (fast, with background work between calls)")
+      ->capture_default_str();
   cmd->add_option("--gpu-layers", a.gpu_layers, "LLM layers on the GPU backend");
   cmd->add_option("--stop-head", a.stop_head,
                   "stop-head GGUF (docs/stop-heads.md): its trigger may end an episode");
@@ -58,6 +60,10 @@ void add_driver_options(CLI::App* cmd, ModelArgs& a) {
   cmd->add_option("--memory-frames", a.driver.memory_frames, "memory frames re-injected")
       ->capture_default_str();
   cmd->add_option("--max-new-tokens", a.driver.max_new_tokens, "generation limit per call")
+      ->capture_default_str();
+  cmd->add_option("--redo-margin", a.driver.redo_margin,
+                  "fast/pipelined: redo a call the faithful way when its decision margin is below "
+                  "this (negative: calibrate on a probe turn; 0: never)")
       ->capture_default_str();
   const DriverOptions defaults;
   // No --constrain=false: a value would read as "not given" and fall back to the file's key.
@@ -120,13 +126,7 @@ std::vector<std::string> given_driver_options(const CLI::App& cmd) {
 
 DriverOptions driver_options(const ModelArgs& a) {
   DriverOptions options = a.driver;
-  if (a.strategy == "fast") {
-    options.strategy = DriverOptions::Strategy::Fast;
-  } else if (a.strategy == "faithful") {
-    options.strategy = DriverOptions::Strategy::Faithful;
-  } else {
-    throw Error("--strategy: expected fast or faithful, got '" + a.strategy + "'");
-  }
+  options.strategy = strategy_from_name(a.strategy);
   options.prune.enabled = !a.no_prune;
   options.restricted_head = !a.full_head;
   const bool trigger_given =

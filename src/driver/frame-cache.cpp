@@ -2,11 +2,8 @@
 
 namespace edgevln::driver {
 
-CachedFrame& FrameCache::put(int step, Image image) {
-  CachedFrame& frame = frames_[step];
-  frame = CachedFrame{};
-  frame.image = std::move(image);
-  return frame;
+void FrameCache::put(int step, CachedFrame frame) {
+  frames_[step] = std::move(frame);
 }
 
 CachedFrame* FrameCache::find(int step) {

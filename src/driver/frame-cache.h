@@ -22,7 +22,7 @@ struct CachedFrame {
 
 class FrameCache {
  public:
-  CachedFrame& put(int step, Image image);
+  void put(int step, CachedFrame frame);
   CachedFrame* find(int step);
   // Drops the frames no window starting at `now` or later can re-inject.
   void evict(int now, const WindowSchedule& schedule);

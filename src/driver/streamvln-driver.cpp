@@ -4,18 +4,30 @@
 // same AnswerDecoder, so they return the same actions. The fast one gets there with less work:
 // frames are encoded once and their embeddings cached, the system+instruction prefix survives
 // window resets, and the previous chunk is drafted after the prompt and verified in the same
-// forward pass (greedy speculative decoding: rejected positions leave the cache).
+// forward pass (greedy speculative decoding: rejected positions leave the cache). The pipelined
+// one is the fast one with a worker thread that encodes memory frames and prefills the next
+// window's prefix between calls. Batches differ between the strategies and llama.cpp's kernels
+// are not batch-invariant, so a close decision of the fast or pipelined strategy is redone the
+// faithful way (FaithfulReplay).
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cmath>
 #include <deque>
+#include <exception>
+#include <mutex>
+#include <utility>
 
 #include "common/elapsed.h"
 #include "common/splitmix64.h"
 
 #include "driver/action-parser.h"
 #include "driver/answer-decoder.h"
+#include "driver/background-worker.h"
+#include "driver/faithful-replay.h"
 #include "driver/frame-cache.h"
+#include "driver/margin-guard.h"
 #include "driver/memory-schedule.h"
 #include "driver/streamvln-prompt.h"
 #include "prune/voxel-pruner.h"
@@ -34,20 +46,39 @@ class StreamVlnDriver final : public Driver {
 
   void reset(const std::string& instruction) override;
   StepResult step(const Observation& observation) override;
-  DriverMemory memory() const override { return frames_.memory(); }
+  DriverMemory memory() const override;
   const DriverOptions& options() const override { return options_; }
+  void pause_background() override {
+    if (worker_) worker_->pause();
+  }
+  void resume_background() override {
+    if (worker_) worker_->resume();
+  }
 
  private:
-  bool fast() const { return options_.strategy == DriverOptions::Strategy::Fast; }
+  bool fast() const { return options_.strategy != DriverOptions::Strategy::Faithful; }
+  bool guarded() const { return fast() && options_.redo_margin > 0; }
   void call_model(int step, StepResult& result);
   // The frame's embedding, encoded now unless cached; `tower_mean` receives the tower mean
   // when the frame is encoded (always, for a call's own frame).
-  const std::vector<float>& embedding_of(int step, StepResult& result,
-                                         std::vector<float>* tower_mean = nullptr);
+  std::vector<float> embedding_of(int step, StepResult& result,
+                                  std::vector<float>* tower_mean = nullptr);
   std::vector<std::vector<float>> memory_blocks(int window_start, StepResult& result);
-  std::vector<int32_t> decode_answer(std::vector<Segment> segments, StepResult& result);
+  // Truncates the cache to the longest prefix of `tokens` it holds (the same tokens at the
+  // same positions) and returns the rest.
+  std::vector<int32_t> reuse_cached_prefix(std::vector<int32_t> tokens);
+  // Appends the prompt and decodes the answer greedily: with `draft_chunk` the previous chunk
+  // is drafted and verified in the same pass, otherwise token by token as StreamVLN does.
+  std::vector<int32_t> decode_answer(std::vector<Segment> segments, StepResult& result,
+                                     bool draft_chunk, DecisionTrace* trace);
+  void redo_faithfully(StepResult& result, std::vector<int32_t>& answer,
+                       const DecisionTrace& first_trace);
   bool rank_decision(StepResult& result);
   std::string next_phrase();
+  // Pipelined: background jobs and when to post them.
+  void post_background_job(std::function<void()> job);
+  void prefill_window_prefix(int window_start, uint64_t episode);
+  void plan_next_window();
 
   VisionEncoder& vision_;
   LanguageModel& llm_;
@@ -58,14 +89,33 @@ class StreamVlnDriver final : public Driver {
 
   std::string instruction_;
   int step_ = 0;
+  int last_call_step_ = 0;
   bool window_open_ = false;
   int32_t pending_stop_ = -1;  // the previous answer's stop token, not yet in the cache
   std::deque<Action> queue_;
   std::vector<Action> last_chunk_;
   std::vector<int32_t> cached_prefix_;  // fast: tokens of the cache's first text segment
   uint64_t phrase_state_ = 0;
+  mutable std::mutex frames_mutex_;  // the frame cache: the worker encodes into it
   FrameCache frames_;
-  std::vector<float> scratch_embedding_;  // faithful: this call's re-encoded frame
+
+  // The faithful redo of close decisions.
+  FaithfulReplay replay_;
+  float episode_redo_margin_ = 0;  // options_.redo_margin, raised by this episode's redos
+  // A call of the open window was redone: the cache is the faithful strategy's since, and the
+  // window's later calls are computed its way directly (close decisions come together).
+  bool window_faithful_ = false;
+
+  // Pipelined: a prefix job prefills window `prefix_window_` of episode `episode_`; what it
+  // leaves in the cache is used when the call that opens that window finds it there.
+  std::atomic<uint64_t> episode_{0};
+  std::atomic<int> prefix_window_{-1};  // posted; -1: none
+  int next_window_start_ = -1;          // the next call opens a window there; -1: it does not
+  int prefilled_window_ = -1;
+  int prefilled_position_ = -1;
+  std::vector<std::vector<float>> prefilled_memory_;
+  PruneStats prefilled_prune_;
+  std::exception_ptr background_error_;  // guarded by frames_mutex_
 
   const StopHead* stop_head_;
   StopTrigger stop_trigger_;
@@ -75,6 +125,9 @@ class StreamVlnDriver final : public Driver {
   stop::TriggerState trigger_state_{StopTrigger{}};
   bool stop_head_fired_ = false;            // this episode's: the head ends an episode once
   std::vector<float> instruction_feature_;  // for a head that reads the instruction
+
+  // Last: destroyed first, so that no job outlives what it uses.
+  std::unique_ptr<BackgroundWorker> worker_;
 };
 
 StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
@@ -95,6 +148,8 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
       (options.min_chunk_actions < 1 || options.max_chunk_actions < options.min_chunk_actions))
     throw Error("driver: chunk lengths " + std::to_string(options.min_chunk_actions) + ".." +
                 std::to_string(options.max_chunk_actions) + ", expected 1 <= min <= max");
+  if (!std::isfinite(options.redo_margin))
+    throw Error("driver: redo_margin must be finite (negative: calibrate, 0: never redo)");
   llm.restrict_logits(options.restricted_head ? decoder_.choosable_tokens()
                                               : std::vector<int32_t>{});
   if (stop_head_) {
@@ -109,24 +164,56 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
   grid_ = prune::token_grid(vision.tokens_per_frame());
   schedule_ = {options.window_steps, options.memory_frames,
                options.constrain_to_actions ? options.max_chunk_actions : 0};
+  if (!fast()) options_.redo_margin = 0;
+  if (options_.redo_margin < 0)
+    options_.redo_margin = kRedoMarginPerDifference * probe_batch_variation(vision, llm, decoder_);
   reset("");
+  // After the first reset: background work starts with the caller's reset, not before.
+  if (options.strategy == DriverOptions::Strategy::Pipelined)
+    worker_ = std::make_unique<BackgroundWorker>();
+}
+
+DriverMemory StreamVlnDriver::memory() const {
+  std::lock_guard<std::mutex> lock(frames_mutex_);
+  DriverMemory m = frames_.memory();
+  m.redo_log_bytes = replay_.bytes();
+  return m;
 }
 
 void StreamVlnDriver::reset(const std::string& instruction) {
+  if (worker_) {
+    worker_->pause();
+    worker_->drop_queued();
+  }
   instruction_ = instruction;
   step_ = 0;
+  last_call_step_ = 0;
   window_open_ = false;
   pending_stop_ = -1;
   queue_.clear();
   last_chunk_.assign(4, Action::Forward);
   phrase_state_ = options_.phrase_seed;
-  frames_.clear();
+  {
+    std::lock_guard<std::mutex> lock(frames_mutex_);
+    frames_.clear();
+    background_error_ = nullptr;
+  }
+  replay_.clear();
+  episode_redo_margin_ = options_.redo_margin;
+  ++episode_;
+  prefix_window_ = -1;
+  prefilled_window_ = -1;
+  next_window_start_ = 0;
   if (stop_head_) {
     stop_episode_ = stop_head_->begin_episode();
     trigger_state_ = stop::TriggerState(stop_trigger_);
     stop_head_fired_ = false;
     if (stop_head_->instruction_width() > 0)
       instruction_feature_ = stop::instruction_embedding(llm_, instruction);
+  }
+  if (worker_) {
+    plan_next_window();  // the first window's prefix needs only the instruction
+    worker_->resume();
   }
 }
 
@@ -156,8 +243,9 @@ StepResult StreamVlnDriver::step(const Observation& observation) {
   const bool memory_candidate = may_become_memory(step_, step_, schedule_);
   if (!fast() || calls || memory_candidate) {
     const int size = vision_.image_size();
-    CachedFrame& frame = frames_.put(
-        step_, fast() ? vision::resize_bicubic_pil(observation.rgb, size, size) : observation.rgb);
+    CachedFrame frame;
+    frame.image =
+        fast() ? vision::resize_bicubic_pil(observation.rgb, size, size) : observation.rgb;
     if (memory_candidate && options_.prune.enabled && observation.has_depth &&
         observation.has_pose) {
       const auto prune_start = Clock::now();
@@ -165,33 +253,112 @@ StepResult StreamVlnDriver::step(const Observation& observation) {
       frame.has_cells = true;
       result.timings.prune_ms += ms_since(prune_start);
     }
+    std::lock_guard<std::mutex> lock(frames_mutex_);
+    frames_.put(step_, std::move(frame));
   }
 
-  if (calls) call_model(step_, result);
+  if (calls) {
+    if (worker_) result.timings.wait_ms = worker_->pause();
+    try {
+      {
+        std::lock_guard<std::mutex> lock(frames_mutex_);
+        if (background_error_) std::rethrow_exception(std::exchange(background_error_, nullptr));
+      }
+      call_model(step_, result);
+    } catch (...) {
+      if (worker_) worker_->resume();
+      throw;
+    }
+    if (worker_) worker_->resume();
+  } else if (worker_ && memory_candidate) {
+    const int frame_step = step_;
+    post_background_job([this, frame_step] {
+      StepResult tally;
+      embedding_of(frame_step, tally);
+    });
+  }
   result.action = queue_.front();
   queue_.pop_front();
   ++step_;
-  if (fast()) frames_.evict(step_, schedule_);
+  if (fast()) {
+    std::lock_guard<std::mutex> lock(frames_mutex_);
+    frames_.evict(step_, schedule_);
+  }
+  if (worker_) {
+    if (calls) {
+      const int next_call = step_ + static_cast<int>(queue_.size());
+      const int w = options_.window_steps;
+      next_window_start_ = next_call / w > last_call_step_ / w ? next_call : -1;
+    }
+    plan_next_window();
+    result.timings.background_ms = worker_->take_busy_ms();
+  }
   result.timings.total_ms = ms_since(start);
   return result;
 }
 
-const std::vector<float>& StreamVlnDriver::embedding_of(int step, StepResult& result,
-                                                        std::vector<float>* tower_mean) {
-  CachedFrame* frame = frames_.find(step);
-  if (!frame) throw Error("driver: frame of step " + std::to_string(step) + " is not cached");
-  // A call's frame enters the cache at its own step, so it is never encoded before its call.
-  if (fast() && !frame->embedding.empty()) return frame->embedding;
+void StreamVlnDriver::post_background_job(std::function<void()> job) {
+  worker_->post([this, job = std::move(job)] {
+    try {
+      job();
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(frames_mutex_);
+      if (!background_error_) background_error_ = std::current_exception();
+    }
+  });
+}
+
+void StreamVlnDriver::plan_next_window() {
+  const int start = next_window_start_;
+  if (start < 0 || prefix_window_ == start) return;
+  // Every memory frame must have arrived: they all precede the window's start.
+  const auto steps = memory_steps(start, options_.memory_frames);
+  if (!steps.empty() && steps.back() >= step_) return;
+  prefix_window_ = start;
+  const uint64_t episode = episode_;
+  post_background_job([this, start, episode] { prefill_window_prefix(start, episode); });
+}
+
+void StreamVlnDriver::prefill_window_prefix(int window_start, uint64_t episode) {
+  if (episode_ != episode || prefix_window_ != window_start) return;  // reset or consumed
+  StepResult tally;
+  const bool with_memory = window_start > 0;
+  auto memory =
+      with_memory ? memory_blocks(window_start, tally) : std::vector<std::vector<float>>{};
+  std::vector<Segment> prefix = {Segment::from_tokens(
+      reuse_cached_prefix(llm_.tokenize(window_opening_text(instruction_, with_memory))))};
+  if (with_memory) {
+    std::vector<float> rows;
+    for (const auto& block : memory) rows.insert(rows.end(), block.begin(), block.end());
+    if (!rows.empty()) prefix.push_back(Segment::from_embeddings(std::move(rows)));
+  }
+  if (!prefix[0].tokens.empty() || prefix.size() > 1) llm_.append(prefix);
+  prefilled_memory_ = std::move(memory);
+  prefilled_prune_ = tally.prune;
+  prefilled_position_ = llm_.position();
+  prefilled_window_ = window_start;
+}
+
+std::vector<float> StreamVlnDriver::embedding_of(int step, StepResult& result,
+                                                 std::vector<float>* tower_mean) {
+  Image image;
+  {
+    std::lock_guard<std::mutex> lock(frames_mutex_);
+    CachedFrame* frame = frames_.find(step);
+    if (!frame) throw Error("driver: frame of step " + std::to_string(step) + " is not cached");
+    // A call's frame enters the cache at its own step, so it is never encoded before its call.
+    if (fast() && !frame->embedding.empty()) return frame->embedding;
+    image = frame->image;
+  }
   VisionTiming timing;
-  auto embedding = vision_.encode(frame->image, &timing, tower_mean);
+  auto embedding = vision_.encode(image, &timing, tower_mean);
   result.timings.vision_ms += timing.preprocess_ms + timing.compute_ms;
   ++result.frames_encoded;
-  if (!fast()) {  // StreamVLN re-encodes every image it needs, every time
-    scratch_embedding_ = std::move(embedding);
-    return scratch_embedding_;
+  if (fast()) {  // StreamVLN re-encodes every image it needs, every time
+    std::lock_guard<std::mutex> lock(frames_mutex_);
+    if (CachedFrame* frame = frames_.find(step)) frame->embedding = embedding;
   }
-  frame->embedding = std::move(embedding);
-  return frame->embedding;
+  return embedding;
 }
 
 std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(int window_start,
@@ -202,16 +369,31 @@ std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(int window_start,
   if (!options_.prune.enabled || blocks.empty()) return blocks;
 
   const auto start = Clock::now();
-  std::vector<const prune::CellVoxels*> cells;
-  for (int s : steps) {
-    const CachedFrame* frame = frames_.find(s);
-    cells.push_back(frame->has_cells ? &frame->cells : nullptr);
+  std::vector<prune::CellVoxels> cells(steps.size());
+  std::vector<const prune::CellVoxels*> cell_pointers;
+  {
+    std::lock_guard<std::mutex> lock(frames_mutex_);
+    for (size_t i = 0; i < steps.size(); ++i) {
+      const CachedFrame* frame = frames_.find(steps[i]);
+      if (frame && frame->has_cells) cells[i] = frame->cells;
+      cell_pointers.push_back(frame && frame->has_cells ? &cells[i] : nullptr);
+    }
   }
-  auto kept = prune::prune_memory_blocks(steps, blocks, cells, grid_,
+  auto kept = prune::prune_memory_blocks(steps, blocks, cell_pointers, grid_,
                                          static_cast<size_t>(llm_.embedding_dim()), options_.prune,
                                          &result.prune);
   result.timings.prune_ms += ms_since(start);
   return kept;
+}
+
+std::vector<int32_t> StreamVlnDriver::reuse_cached_prefix(std::vector<int32_t> tokens) {
+  size_t common = 0;
+  while (common < tokens.size() && common < cached_prefix_.size() &&
+         static_cast<int>(common) < llm_.position() && tokens[common] == cached_prefix_[common])
+    ++common;
+  llm_.truncate(static_cast<int>(common));
+  cached_prefix_ = tokens;
+  return std::vector<int32_t>(tokens.begin() + static_cast<std::ptrdiff_t>(common), tokens.end());
 }
 
 void StreamVlnDriver::call_model(int step, StepResult& result) {
@@ -222,21 +404,31 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
   std::vector<Segment> segments;
   if (!window_open_) {
     result.window_start = true;
-    auto memory = step > 0 ? memory_blocks(step, result) : std::vector<std::vector<float>>{};
-    segments = window_first_turn(instruction_, step > 0, memory,
+    const bool with_memory = step > 0;
+    // A prefix the worker prefilled for this window is in the cache as it would be now: the
+    // same tokens at the same positions.
+    const bool prefilled = prefilled_window_ == step && llm_.position() == prefilled_position_;
+    std::vector<std::vector<float>> memory;
+    if (prefilled) {
+      memory = std::move(prefilled_memory_);
+      result.prune = prefilled_prune_;
+    } else if (with_memory) {
+      memory = memory_blocks(step, result);
+    }
+    segments = window_first_turn(instruction_, with_memory, memory,
                                  embedding_of(step, result, tower_mean), tap, phrase);
-    if (fast()) {
+    if (guarded()) {
+      replay_.clear();
+      replay_.add_turn(segments);
+    }
+    window_faithful_ = false;
+    if (prefilled && with_memory) {
+      // The opening text and the memory block are the first two segments.
+      segments.erase(segments.begin(), segments.begin() + (segments[1].is_text() ? 1 : 2));
+    } else if (fast()) {
       // Keep the longest cached prefix of the first text segment; it is the same tokens at
       // the same positions, so reusing it changes nothing but the time.
-      auto tokens = llm_.tokenize(segments[0].text);
-      size_t common = 0;
-      while (common < tokens.size() && common < cached_prefix_.size() &&
-             static_cast<int>(common) < llm_.position() && tokens[common] == cached_prefix_[common])
-        ++common;
-      llm_.truncate(static_cast<int>(common));
-      cached_prefix_ = tokens;
-      segments[0] =
-          Segment::from_tokens(std::vector<int32_t>(tokens.begin() + common, tokens.end()));
+      segments[0] = Segment::from_tokens(reuse_cached_prefix(llm_.tokenize(segments[0].text)));
     } else {
       llm_.truncate(0);
     }
@@ -244,10 +436,24 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     window_open_ = true;
   } else {
     segments = later_turn(embedding_of(step, result, tower_mean), tap, phrase);
+    if (guarded()) replay_.add_turn(segments);
     if (pending_stop_ >= 0)
       segments.insert(segments.begin(), Segment::from_tokens({pending_stop_}));
   }
-  const auto tokens = decode_answer(std::move(segments), result);
+  prefilled_window_ = -1;
+  prefix_window_ = -1;
+  last_call_step_ = step;
+  DecisionTrace trace(decoder_.choosable_tokens());
+  const bool may_redo = guarded() && !window_faithful_;
+  auto tokens = decode_answer(std::move(segments), result, fast() && !window_faithful_,
+                              may_redo ? &trace : nullptr);
+  if (window_faithful_) {
+    result.redone = true;
+  } else if (may_redo && result.decision_margin < episode_redo_margin_) {
+    redo_faithfully(result, tokens, trace);
+    window_faithful_ = true;
+  }
+  if (guarded()) replay_.set_answer(tokens);
   result.text = llm_.detokenize(tokens);
   result.chunk = parse_actions(result.text);
   last_chunk_ = result.chunk;
@@ -259,6 +465,20 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     result.stop_head_fired = true;
     queue_.front() = Action::Stop;
   }
+}
+
+void StreamVlnDriver::redo_faithfully(StepResult& result, std::vector<int32_t>& answer,
+                                      const DecisionTrace& first_trace) {
+  const auto start = Clock::now();
+  StepResult redo;
+  DecisionTrace trace(decoder_.choosable_tokens());
+  answer = decode_answer(replay_.rebuild(llm_, decoder_.stop_tokens()), redo, false, &trace);
+  episode_redo_margin_ = std::max(episode_redo_margin_,
+                                  kRedoMarginPerDifference * trace.largest_difference(first_trace));
+  result.redone = true;
+  result.decision_margin = redo.decision_margin;
+  result.features = std::move(redo.features);
+  result.timings.redo_ms = ms_since(start);
 }
 
 bool StreamVlnDriver::rank_decision(StepResult& result) {
@@ -277,10 +497,11 @@ bool StreamVlnDriver::rank_decision(StepResult& result) {
 }
 
 std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segments,
-                                                    StepResult& result) {
+                                                    StepResult& result, bool draft_chunk,
+                                                    DecisionTrace* trace) {
   decoder_.begin();
   std::vector<int32_t> draft;
-  if (fast()) {
+  if (draft_chunk) {
     draft = decoder_.header();
     const auto chunk = decoder_.chunk_tokens(last_chunk_);
     draft.insert(draft.end(), chunk.begin(), chunk.end());
@@ -294,6 +515,12 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
       draft.empty() ? LogitRows{} : LogitRows{static_cast<int>(draft.size() - forced), 1};
   auto logits_for = [&](size_t k) {
     return k < forced ? nullptr : llm_.logit_row(static_cast<int>(k - forced));
+  };
+  float& margin = result.decision_margin;
+  auto choose = [&](const float* logits) {
+    const int32_t token = decoder_.select(logits, &margin);
+    if (trace && logits) trace->record(logits, llm_.vocab_size(), token);
+    return token;
   };
   const auto prefill = llm_.append(segments, rows);
   result.prefill_tokens = prefill.tokens - static_cast<int>(draft.size());
@@ -312,8 +539,7 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
 
   const auto decode_start = Clock::now();
   std::vector<int32_t> answer;
-  float& margin = result.decision_margin;
-  int32_t next = decoder_.select(logits_for(0), &margin);
+  int32_t next = choose(logits_for(0));
   // The draft sits in the cache already: accept its tokens while greedy decoding agrees.
   size_t accepted = 0;
   while (accepted < draft.size() && next == draft[accepted]) {
@@ -321,7 +547,7 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
     answer.push_back(next);
     ++accepted;
     if (decoder_.is_stop(next)) break;
-    next = decoder_.select(logits_for(accepted), &margin);
+    next = choose(logits_for(accepted));
   }
   result.drafted_tokens = static_cast<int>(draft.size());
   result.accepted_tokens = static_cast<int>(accepted);
@@ -342,7 +568,7 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
       answer.push_back(next);
       llm_.append_tokens({next});
       ++result.decode_steps;
-      next = decoder_.select(llm_.logit_row(llm_.logit_row_count() - 1), &margin);
+      next = choose(llm_.logit_row(llm_.logit_row_count() - 1));
     }
   }
   result.timings.decode_ms = ms_since(decode_start);

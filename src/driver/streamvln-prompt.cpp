@@ -23,14 +23,19 @@ const std::vector<std::string>& streamvln_image_phrases() {
   return phrases;
 }
 
+std::string window_opening_text(const std::string& instruction, bool with_memory) {
+  return std::string(kSystem) + kTaskBefore + instruction + kTaskAfter +
+         (with_memory ? kMemory : "");
+}
+
 std::vector<Segment> window_first_turn(const std::string& instruction, bool with_memory,
                                        const std::vector<std::vector<float>>& memory_blocks,
                                        std::vector<float> current_frame, bool tap_current,
                                        const std::string& image_phrase) {
   std::vector<Segment> segments;
-  std::string text = std::string(kSystem) + kTaskBefore + instruction + kTaskAfter;
+  std::string text = window_opening_text(instruction, with_memory);
   if (with_memory) {
-    segments.push_back(Segment::from_text(text + kMemory));
+    segments.push_back(Segment::from_text(text));
     std::vector<float> memory;
     for (const auto& block : memory_blocks) memory.insert(memory.end(), block.begin(), block.end());
     if (!memory.empty()) segments.push_back(Segment::from_embeddings(std::move(memory)));

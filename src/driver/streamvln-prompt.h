@@ -13,6 +13,10 @@ namespace edgevln::driver {
 // The phrases StreamVLN's evaluation picks from before the current image.
 const std::vector<std::string>& streamvln_image_phrases();
 
+// The text a window's first turn opens with: up to the memory block (with memory), or up to
+// the image phrase, which the same text segment goes on with (without).
+std::string window_opening_text(const std::string& instruction, bool with_memory);
+
 // First turn of a window: system prompt, task with the instruction, the memory sentence with
 // the memory blocks when `with_memory` (StreamVLN: every window but the one at step 0), the
 // current frame, then the empty assistant turn.

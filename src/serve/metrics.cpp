@@ -62,6 +62,9 @@ void Metrics::count_step(const StepResult& step) {
     ++generations_;
     windows_ += step.window_start;
     generation_seconds_.observe(step.timings.total_ms / 1000.0);
+    (step.window_start ? window_start_seconds_ : within_window_seconds_)
+        .observe(step.timings.total_ms / 1000.0);
+    redone_ += step.redone;
   }
   const StepTimings& t = step.timings;
   phase_seconds_["vision"] += t.vision_ms / 1000.0;
@@ -70,6 +73,9 @@ void Metrics::count_step(const StepResult& step) {
   phase_seconds_["prune"] += t.prune_ms / 1000.0;
   phase_seconds_["tap"] += t.tap_ms / 1000.0;
   phase_seconds_["stop_head"] += t.stop_head_ms / 1000.0;
+  phase_seconds_["redo"] += t.redo_ms / 1000.0;
+  phase_seconds_["wait"] += t.wait_ms / 1000.0;
+  phase_seconds_["background"] += t.background_ms / 1000.0;
 }
 
 void Metrics::count_request(const std::string& route, int status, double seconds) {
@@ -107,6 +113,13 @@ std::string Metrics::render(const Gauges& gauges) const {
   header(out, "edgevln_generation_seconds", "histogram",
          "Driver time of steps that ran the model.");
   generation_seconds_.render(out, "edgevln_generation_seconds", "");
+  header(out, "edgevln_time_to_action_seconds", "histogram",
+         "From a frame that calls the model to its action, window starts apart.");
+  window_start_seconds_.render(out, "edgevln_time_to_action_seconds", "call=\"window_start\"");
+  within_window_seconds_.render(out, "edgevln_time_to_action_seconds", "call=\"within_window\"");
+  header(out, "edgevln_redone_calls_total", "counter",
+         "Model calls redone the faithful way: their decision margin was below the redo bound.");
+  sample(out, "edgevln_redone_calls_total", "", static_cast<double>(redone_));
   header(out, "edgevln_phase_seconds_total", "counter", "Driver time by phase.");
   for (const auto& [phase, seconds] : phase_seconds_)
     sample(out, "edgevln_phase_seconds_total", "phase=\"" + phase + "\"", seconds);

@@ -49,13 +49,16 @@ class Metrics {
 
  private:
   mutable std::mutex mutex_;
-  uint64_t steps_ = 0, generations_ = 0, windows_ = 0, sessions_created_ = 0, sessions_expired_ = 0;
+  uint64_t steps_ = 0, generations_ = 0, windows_ = 0, redone_ = 0, sessions_created_ = 0,
+           sessions_expired_ = 0;
   std::map<std::string, double> phase_seconds_;                // vision, prefill, decode, ...
   std::map<std::string, uint64_t> errors_;                     // by kind
   std::map<std::pair<std::string, int>, uint64_t> responses_;  // by route and status
   std::map<std::string, Histogram> request_seconds_;           // by route
   Histogram step_seconds_{{0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30}};
   Histogram generation_seconds_{{0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30}};
+  Histogram window_start_seconds_{generation_seconds_};
+  Histogram within_window_seconds_{generation_seconds_};
 };
 
 }  // namespace edgevln::serve

@@ -5,7 +5,8 @@
 // are parked in the session that had it (LanguageModel::save_context) and the new session's
 // own contents are put back (restore_context). Each driver therefore finds the cache exactly
 // as it left it, and its actions do not depend on how requests of other sessions interleave
-// (docs/serving.md, "One backbone, many sessions").
+// (docs/serving.md, "One backbone, many sessions"). A pipelined driver's background work runs
+// only while its session holds the cache: it is paused before the cache passes on.
 #pragma once
 
 #include <edgevln/edgevln.h>
@@ -62,7 +63,10 @@ class SharedBackbone {
   DriverOptions options_;
   const StopHead* stop_head_;  // shared: each driver keeps its own episode state
   std::timed_mutex mutex_;
-  std::weak_ptr<Session> owner_;  // whose context the cache holds; expired = nobody's
+  // Whose context the cache holds, null = nobody's. Held, so that a closed session's driver,
+  // whose background work may still use the models, ends only once another session takes
+  // them from it (pausing it first) or the backbone ends.
+  std::shared_ptr<Session> owner_;
   std::atomic<uint64_t> switches_{0};
 };
 

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <numeric>
 
@@ -21,6 +22,14 @@ double percentile(std::vector<double> values, double p) {
   const std::size_t hi = std::min(lo + 1, values.size() - 1);
   const double fraction = rank - static_cast<double>(lo);
   return values[lo] + fraction * (values[hi] - values[lo]);
+}
+
+std::string latency_summary(const std::vector<double>& ms) {
+  if (ms.empty()) return "-";
+  char text[96];
+  std::snprintf(text, sizeof text, "%.1f / %.1f / %.1f", percentile(ms, 0.5), percentile(ms, 0.95),
+                *std::max_element(ms.begin(), ms.end()));
+  return text;
 }
 
 Stats compute_stats(std::vector<double> values) {

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 namespace edgevln::telemetry {
@@ -24,6 +25,8 @@ struct Stats {
 // default). An empty input gives count 0 and zeros (serialized as nulls).
 Stats compute_stats(std::vector<double> values);
 double percentile(std::vector<double> values, double p);  // p in [0, 1]; throws when empty
+// "p50 / p95 / max" of milliseconds to one decimal, "-" when empty.
+std::string latency_summary(const std::vector<double>& ms);
 
 struct CategorySummary {
   std::size_t steps = 0;

@@ -56,8 +56,9 @@ TEST(Sweep, RejectsBadAxesByName) {
   EXPECT_EQ(configuration_label(expand_sweep(heads)[1]), "f16 fast gpu0 stop-latte");
   bad = axes;
   bad.strategies = {"slow"};
-  EXPECT_NE(error_of([&] { expand_sweep(bad); }).find("expected fast or faithful, got 'slow'"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([&] { expand_sweep(bad); }).find("expected faithful, fast or pipelined, got 'slow'"),
+      std::string::npos);
   bad = axes;
   bad.gpu_layers = {0, 8};
   EXPECT_NE(error_of([&] { expand_sweep(bad); }).find("--gpu-layers 8: this build has no GPU"),

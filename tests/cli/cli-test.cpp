@@ -258,17 +258,19 @@ bool power_sensor_present() {
 }  // namespace
 
 // `edgevln bench` through the real binary: the shipped episode (default --frames), cut to 6
-// frames, 2 configurations x 2 repeats, each repeat in its own child process.
+// frames, 3 configurations x 2 repeats, each repeat in its own child process, with an action
+// period for the pipelined strategy to work in.
 TEST(Cli, BenchSweepsConfigurationsWithRepeats) {
   const auto files = edgevln::test::tiny_backbone();
   const auto dir = edgevln::test::scratch_dir("cli-bench");
   std::filesystem::remove_all(dir + "/out");
   const CliRun r = run("bench --model " + files.llm_path + " --vision " + files.vision_path +
-                       " --strategy fast,faithful --repeats 2 --max-frames 6 --idle-seconds 0.2"
+                       " --strategy fast,faithful,pipelined --repeats 2 --max-frames 6"
+                       " --idle-seconds 0.2 --action-period-ms 20"
                        " --constrain --max-chunk 4 --threads 2 --out " +
                        dir + "/out");
   ASSERT_EQ(r.status, 0) << r.output;
-  EXPECT_NE(r.output.find("[config 2/2, repeat 2/2] tiny-backbone faithful gpu0 stop-off: 6 steps"),
+  EXPECT_NE(r.output.find("[config 2/3, repeat 2/2] tiny-backbone faithful gpu0 stop-off: 6 steps"),
             std::string::npos)
       << r.output;
   EXPECT_NE(r.output.find("energy/step J"), std::string::npos) << r.output;
@@ -278,7 +280,7 @@ TEST(Cli, BenchSweepsConfigurationsWithRepeats) {
   }
 
   const auto lines = csv_lines(edgevln::read_file(dir + "/out/bench.csv"));
-  ASSERT_EQ(lines.size(), 3u);
+  ASSERT_EQ(lines.size(), 4u);
   const std::vector<std::string> columns = {"config",
                                             "backbone",
                                             "llm",
@@ -323,7 +325,8 @@ TEST(Cli, BenchSweepsConfigurationsWithRepeats) {
     const auto value = [&](const std::string& name) {
       return values[std::find(columns.begin(), columns.end(), name) - columns.begin()];
     };
-    EXPECT_EQ(value("strategy"), row == 1 ? "fast" : "faithful");
+    EXPECT_EQ(value("strategy"),
+              (std::vector<std::string>{"", "fast", "faithful", "pipelined"}[row]));
     EXPECT_EQ(value("stop_head"), "off");
     EXPECT_EQ(value("repeats"), "2");
     EXPECT_EQ(value("steps"), "6");
@@ -345,12 +348,13 @@ TEST(Cli, BenchSweepsConfigurationsWithRepeats) {
     }
   }
   const auto phases = csv_lines(edgevln::read_file(dir + "/out/phases.csv"));
-  EXPECT_EQ(phases.size(), 1u + 2 * 4 * 8);
+  EXPECT_EQ(phases.size(), 1u + 3 * 4 * 8);
   EXPECT_EQ(phases[0], "config,category,steps,phase,mean_ms");
 
   const auto json = nlohmann::json::parse(edgevln::read_file(dir + "/out/bench.json"));
-  ASSERT_EQ(json["configs"].size(), 2u);
+  ASSERT_EQ(json["configs"].size(), 3u);
   EXPECT_EQ(json["frame_count"], 6);
+  EXPECT_EQ(json["action_period_ms"], 20.0);
   for (const auto& config : json["configs"]) {
     ASSERT_EQ(config["repeats"].size(), 2u);
     EXPECT_EQ(config["repeats"][0]["actions"], config["repeats"][1]["actions"]);
@@ -359,7 +363,7 @@ TEST(Cli, BenchSweepsConfigurationsWithRepeats) {
     EXPECT_EQ(config["mean_power_w"].is_null(), !sensor);
     EXPECT_FALSE(config["idle_subtracted"].get<bool>());
   }
-  EXPECT_TRUE(std::filesystem::exists(dir + "/out/runs/config2-repeat2.json"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/out/runs/config3-repeat2.json"));
 }
 
 TEST(Cli, BenchRejectsBadInputClearly) {
@@ -371,7 +375,7 @@ TEST(Cli, BenchRejectsBadInputClearly) {
   expect_clean_failure(run("bench" + model + " --stop-head off,on"),
                        "--stop-head: 'on' is neither off, a kind");
   expect_clean_failure(run("bench" + model + " --strategy fast,slow"),
-                       "--strategy: expected fast or faithful, got 'slow'");
+                       "--strategy: expected faithful, fast or pipelined, got 'slow'");
   expect_clean_failure(run("bench --model " + dir + "/absent.gguf --vision " + files.vision_path),
                        "LLM GGUF '" + dir + "/absent.gguf': no such file");
   expect_clean_failure(run("bench --vision " + files.vision_path),

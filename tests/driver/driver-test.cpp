@@ -1,8 +1,11 @@
 #include <edgevln/edgevln.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <limits>
 #include <set>
+#include <thread>
 
 #include "common/splitmix64.h"
 #include "driver/memory-schedule.h"
@@ -53,10 +56,16 @@ Models tiny_models(int tap_layer) {
   return {VisionEncoder::load(files.vision_path), LanguageModel::load(files.llm_path, options)};
 }
 
-std::vector<StepResult> drive(Driver& driver, int steps) {
+// `pause_before_window` leaves the pipelined strategy's worker that long before each window
+// start, as a robot's last chunk of a window would.
+std::vector<StepResult> drive(Driver& driver, int steps,
+                              std::chrono::milliseconds pause_before_window = {}) {
   driver.reset("Walk past the sofa, turn left at the kitchen and stop by the fridge.");
   std::vector<StepResult> results;
-  for (int t = 0; t < steps; ++t) results.push_back(driver.step(observation_at(t)));
+  for (int t = 0; t < steps; ++t) {
+    if (t % 32 == 0) std::this_thread::sleep_for(pause_before_window);
+    results.push_back(driver.step(observation_at(t)));
+  }
   return results;
 }
 
@@ -177,6 +186,21 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
   EXPECT_GT(generations, 20);
   EXPECT_GT(pruned, 0) << "the sequence re-sees surfaces: pruning must remove some tokens";
   EXPECT_LT(fast_decode, faithful_decode);
+
+  // The pipelined strategy: the same actions, and the window starts find their prefix
+  // (instruction and memory frames) prefilled, so the call appends only the turn.
+  options.strategy = DriverOptions::Strategy::Pipelined;
+  auto pipelined = Driver::create(*models.vision, *models.llm, options);
+  const auto overlapped = drive(*pipelined, 100, std::chrono::milliseconds(300));
+  int prefilled_ahead = 0;
+  for (size_t t = 0; t < expected.size(); ++t) {
+    ASSERT_EQ(overlapped[t].action, expected[t].action) << "step " << t;
+    EXPECT_EQ(overlapped[t].text, expected[t].text) << "step " << t;
+    if (!expected[t].window_start) continue;
+    EXPECT_EQ(overlapped[t].prune.tokens_kept, expected[t].prune.tokens_kept) << "step " << t;
+    prefilled_ahead += overlapped[t].prefill_tokens < actual[t].prefill_tokens;
+  }
+  EXPECT_GE(prefilled_ahead, 3) << "window starts whose prefix the worker had prefilled";
   std::set<Action> seen;
   for (const auto& r : expected) seen.insert(r.action);
   EXPECT_GE(seen.size(), 2u) << "the constrained tiny model should produce varied actions";
@@ -254,6 +278,111 @@ TEST(Driver, DeterministicAndRejectsBadObservations) {
   Observation broken = observation_at(0);
   broken.rgb.rgb.resize(10);
   EXPECT_THROW(driver->step(broken), Error);
+}
+
+// A redo rebuilds the window's cache the way the faithful strategy builds it, and the window
+// then stays faithful, so with every window's first call redone the fast and pipelined
+// strategies compute exactly the faithful logits: the same margins and tapped features to the
+// bit, not only the same actions.
+TEST(Driver, RedoneCallsAreBitForBitFaithful) {
+  auto models = tiny_models(/*tap_layer=*/3);
+  DriverOptions options;
+  options.constrain_to_actions = true;
+  options.min_chunk_actions = 2;
+  options.max_chunk_actions = 4;
+  options.random_image_phrase = true;
+  options.strategy = DriverOptions::Strategy::Faithful;
+  auto faithful = Driver::create(*models.vision, *models.llm, options);
+  EXPECT_EQ(faithful->options().redo_margin, 0.0f) << "the faithful strategy has nothing to redo";
+  const auto expected = drive(*faithful, 70);
+  for (auto strategy : {DriverOptions::Strategy::Fast, DriverOptions::Strategy::Pipelined}) {
+    options.strategy = strategy;
+    options.redo_margin = 1e30f;
+    auto driver = Driver::create(*models.vision, *models.llm, options);
+    const auto actual = drive(*driver, 70);
+    for (size_t t = 0; t < expected.size(); ++t) {
+      ASSERT_EQ(actual[t].generated, expected[t].generated) << "step " << t;
+      ASSERT_EQ(actual[t].action, expected[t].action) << "step " << t;
+      if (!expected[t].generated) continue;
+      EXPECT_TRUE(actual[t].redone) << strategy_name(strategy) << " step " << t;
+      EXPECT_EQ(actual[t].text, expected[t].text) << "step " << t;
+      EXPECT_EQ(actual[t].decision_margin, expected[t].decision_margin)
+          << strategy_name(strategy) << " step " << t;
+      ASSERT_EQ(actual[t].features.size(), 1u);
+      EXPECT_EQ(actual[t].features[0], expected[t].features[0])
+          << strategy_name(strategy) << " step " << t;
+      if (expected[t].window_start) {
+        EXPECT_GT(actual[t].timings.redo_ms, 0.0) << "the window's first call is redone";
+      } else {  // the rest of the window is computed the faithful way directly
+        EXPECT_EQ(actual[t].timings.redo_ms, 0.0) << "step " << t;
+        EXPECT_EQ(actual[t].decode_steps, expected[t].decode_steps) << "step " << t;
+        EXPECT_EQ(actual[t].prefill_tokens, expected[t].prefill_tokens) << "step " << t;
+      }
+    }
+    EXPECT_GT(driver->memory().redo_log_bytes, 0u);
+  }
+  options.strategy = DriverOptions::Strategy::Fast;
+  options.redo_margin = 0;
+  auto never = Driver::create(*models.vision, *models.llm, options);
+  for (const auto& r : drive(*never, 40)) EXPECT_FALSE(r.redone) << "step " << r.step;
+  EXPECT_EQ(never->memory().redo_log_bytes, 0u);
+  options.redo_margin = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(Driver::create(*models.vision, *models.llm, options), Error);
+}
+
+// The default bound comes from a probe of batched against single-row logits: small but not
+// zero with the F16 KV cache, and decisions below it are redone.
+TEST(Driver, RedoMarginIsCalibratedFromTheModel) {
+  auto models = tiny_models(-1);
+  DriverOptions options;
+  options.constrain_to_actions = true;
+  options.min_chunk_actions = options.max_chunk_actions = 4;
+  auto driver = Driver::create(*models.vision, *models.llm, options);
+  const float bound = driver->options().redo_margin;
+  EXPECT_GT(bound, 0.0f);
+  EXPECT_LT(bound, 0.5f) << "the tiny model's measured batch differences are ~1e-3";
+  auto again = Driver::create(*models.vision, *models.llm, options);
+  EXPECT_EQ(again->options().redo_margin, bound) << "the probe is deterministic";
+  int calls = 0;
+  for (const auto& r : drive(*driver, 70)) {
+    if (!r.generated) continue;
+    ++calls;
+    if (!r.redone) {
+      EXPECT_GE(r.decision_margin, bound) << "a closer call is redone, step " << r.step;
+    }
+  }
+  EXPECT_EQ(calls, 18);
+}
+
+// Background work meets a reset, a pause from outside and the driver's end: the next episode
+// is what a fresh driver gives, and nothing leaks (the sanitizer build runs this).
+TEST(Driver, PipelinedSurvivesResetPauseAndDestruction) {
+  auto models = tiny_models(-1);
+  DriverOptions options;
+  options.constrain_to_actions = true;
+  options.min_chunk_actions = options.max_chunk_actions = 4;
+  options.strategy = DriverOptions::Strategy::Pipelined;
+  auto fresh = Driver::create(*models.vision, *models.llm, options);
+  const auto expected = drive(*fresh, 40);
+  fresh.reset();
+
+  auto driver = Driver::create(*models.vision, *models.llm, options);
+  driver->reset("Go to the bedroom.");
+  for (int t = 0; t < 29; ++t) driver->step(observation_at(t));  // the next window is queued
+  const auto again = drive(*driver, 40);  // reset while that prefix may be running
+  for (size_t t = 0; t < expected.size(); ++t)
+    ASSERT_EQ(again[t].action, expected[t].action) << "step " << t;
+
+  driver->reset("Go to the bedroom.");
+  driver->pause_background();       // what serve does before lending the models to another session
+  driver->step(observation_at(0));  // reports the first window's prefix, prefilled before
+  for (int t = 1; t < 12; ++t) {
+    const auto r = driver->step(observation_at(t));
+    EXPECT_EQ(r.timings.background_ms, 0.0) << "no job runs while paused, step " << t;
+  }
+  driver->resume_background();
+  for (int t = 12; t < 30; ++t) driver->step(observation_at(t));
+  driver.reset();  // destroyed with its next window's prefix queued or running
 }
 
 }  // namespace edgevln::driver

@@ -99,9 +99,12 @@ TEST(NativeApi, SessionRoundTripWithDepthPoseAndIntrinsics) {
 }
 
 // Each session finds the KV cache as it left it: interleaved sessions give exactly the
-// actions and text each gives alone, across window boundaries (window = 8 steps).
-TEST(NativeApi, InterleavedSessionsMatchSoloRuns) {
-  test::TestServer server;
+// actions and text each gives alone, across window boundaries (window = 8 steps). With the
+// pipelined strategy a session's background work runs only while it holds the cache, and how
+// much of a prefix it prefilled before a call depends on timing, so positions are not compared.
+void expect_interleaved_sessions_match_solo_runs(const DriverOptions& driver) {
+  const bool pipelined = driver.strategy == DriverOptions::Strategy::Pipelined;
+  test::TestServer server(test::test_server_options(), driver);
   auto client = server.client();
   const std::string a_text = "Walk past the sofa and stop at the door.";
   const std::string b_text = "Turn around, go down the hall and wait by the stairs.";
@@ -125,12 +128,28 @@ TEST(NativeApi, InterleavedSessionsMatchSoloRuns) {
       EXPECT_EQ(reply["action"], want["action"]) << id << " step " << t;
       EXPECT_EQ(reply["generated"], want["generated"]) << id << " step " << t;
       EXPECT_EQ(reply.value("text", ""), want.value("text", "")) << id << " step " << t;
-      EXPECT_EQ(reply.value("prefill_tokens", 0), want.value("prefill_tokens", 0));
+      if (!pipelined) {
+        EXPECT_EQ(reply.value("prefill_tokens", 0), want.value("prefill_tokens", 0));
+      }
     }
   }
   EXPECT_NE(metric_line(client, "edgevln_context_switches_total"), switches_before);
   const std::string parked = metric_line(client, "edgevln_parked_context_bytes");
   EXPECT_NE(parked, "edgevln_parked_context_bytes 0") << "one session's cache is parked";
+  // A session closed while its next window's prefix may be in the works; the other goes on.
+  for (int t = steps; t < steps + 4; ++t) step(client, a, step_request(t));
+  EXPECT_EQ(client.Delete(("/v1/sessions/" + a).c_str())->status, 200);
+  EXPECT_EQ(step(client, b, step_request(100 + steps)).value("step", -1), steps);
+}
+
+TEST(NativeApi, InterleavedSessionsMatchSoloRuns) {
+  expect_interleaved_sessions_match_solo_runs(test::test_driver_options());
+}
+
+TEST(NativeApi, InterleavedPipelinedSessionsMatchSoloRuns) {
+  DriverOptions driver = test::test_driver_options();
+  driver.strategy = DriverOptions::Strategy::Pipelined;
+  expect_interleaved_sessions_match_solo_runs(driver);
 }
 
 TEST(NativeApi, BadRequestsGetClearErrors) {
