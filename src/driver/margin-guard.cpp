@@ -51,14 +51,26 @@ float probe_batch_variation(VisionEncoder& vision, LanguageModel& llm,
   answer.push_back(decoder.end_token());
   const size_t forced = decoder.forced_header_tokens();
 
-  DecisionTrace batched(decoder.choosable_tokens()), alone(decoder.choosable_tokens());
-  llm.truncate(0);
-  auto with_answer = prompt;
-  with_answer.push_back(Segment::from_tokens(answer));
-  llm.append(with_answer, LogitRows{static_cast<int>(answer.size() - forced), 1});
-  for (size_t k = forced; k < answer.size(); ++k)
-    batched.record(llm.logit_row(static_cast<int>(k - forced)), llm.vocab_size(), answer[k]);
+  // The fast strategy's way: the answer drafted in the prompt's batch; and the same after the
+  // first half of the opening text went in a batch of its own, as a prefix reused from another
+  // instruction's window does (and a prefilled prefix).
+  const auto opening = llm.tokenize(prompt.front().text);
+  auto batched_rows = [&](size_t reused) {
+    DecisionTrace trace(decoder.choosable_tokens());
+    llm.truncate(0);
+    const auto cut = opening.begin() + static_cast<std::ptrdiff_t>(reused);
+    if (reused > 0) llm.append_tokens({opening.begin(), cut});
+    std::vector<Segment> rest = prompt;
+    rest.front() = Segment::from_tokens({cut, opening.end()});
+    rest.push_back(Segment::from_tokens(answer));
+    llm.append(rest, LogitRows{static_cast<int>(answer.size() - forced), 1});
+    for (size_t k = forced; k < answer.size(); ++k)
+      trace.record(llm.logit_row(static_cast<int>(k - forced)), llm.vocab_size(), answer[k]);
+    return trace;
+  };
+  const DecisionTrace batched = batched_rows(0), split = batched_rows(opening.size() / 2);
 
+  DecisionTrace alone(decoder.choosable_tokens());
   llm.truncate(0);
   llm.append(prompt);
   for (size_t k = 0; k < answer.size(); ++k) {
@@ -67,7 +79,7 @@ float probe_batch_variation(VisionEncoder& vision, LanguageModel& llm,
     if (k + 1 < answer.size()) llm.append_tokens({answer[k]});
   }
   llm.truncate(0);
-  return batched.largest_difference(alone);
+  return std::max(batched.largest_difference(alone), batched.largest_difference(split));
 }
 
 }  // namespace edgevln::driver

@@ -32,8 +32,9 @@ class DecisionTrace {
 };
 
 // The largest difference between the rows the fast strategy verifies in one batch and the same
-// rows decoded one by one, on a probe turn (a synthetic frame, a 4-action answer). Leaves the
-// cache empty.
+// rows decoded one by one, or verified after half of the prompt's opening text was appended in
+// a batch of its own (a reused or prefilled prefix), on a probe turn (a synthetic frame, a
+// 4-action answer). Leaves the cache empty.
 float probe_batch_variation(VisionEncoder& vision, LanguageModel& llm,
                             const AnswerDecoder& decoder);
 
