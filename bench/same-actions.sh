@@ -5,7 +5,8 @@
 # recorded with the expert at the bench episode's 160x120, each replayed through the
 # strategies by bench-driver-strategies with no action period (the pipelined worker then races
 # the calls, the hardest case for it), redo guard calibrated.
-# Usage: bench/same-actions.sh [BUILD_DIR [COUNT [FRAMES [STRATEGIES]]]]
+# Each episode's output is kept in OUT/same-actions/episode-N.log; delete the logs to measure
+# again. Usage: bench/same-actions.sh [BUILD_DIR [COUNT [FRAMES [STRATEGIES]]]]
 set -euo pipefail
 build="${1:-build}"
 count="${2:-20}"
@@ -24,9 +25,14 @@ for id in $(seq 1 "$count"); do
   [ -f "$dir/meta.json" ] || "$bin/edgevln" record --episodes "$episodes" --episode-id "$id" \
     --max-frames "$frames" --width 160 --height 120 --out "$dir" >/dev/null
   echo "== episode $id"
-  if "$bin/bench-driver-strategies" "$work/mid/llm.gguf" "$work/mid/vision.gguf" "$dir" 3 1 \
-    --action-period-ms 0 --strategies "$strategies"; then
-    same=$((same + 1))
+  # A log that ends in a verdict is kept: an interrupted run goes on where it stopped.
+  log="$dir.log"
+  if ! grep -q "^same actions:" "$log" 2>/dev/null; then
+    "$bin/bench-driver-strategies" "$work/mid/llm.gguf" "$work/mid/vision.gguf" "$dir" 3 1 \
+      --action-period-ms 0 --strategies "$strategies" >"$log.partial" || true
+    mv "$log.partial" "$log"
   fi
+  cat "$log"
+  if grep -q "^same actions: yes" "$log"; then same=$((same + 1)); fi
 done
 echo "episodes with the same actions in every strategy: $same of $count"
