@@ -17,6 +17,7 @@
 #include <deque>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <utility>
 
 #include "common/elapsed.h"
@@ -63,6 +64,9 @@ class StreamVlnDriver final : public Driver {
   // when the frame is encoded (always, for a call's own frame).
   std::vector<float> embedding_of(int step, StepResult& result,
                                   std::vector<float>* tower_mean = nullptr);
+  // The same, or nothing when the frame is not (or no longer) cached.
+  std::optional<std::vector<float>> encode_cached(int step, StepResult& result,
+                                                  std::vector<float>* tower_mean = nullptr);
   std::vector<std::vector<float>> memory_blocks(int window_start, StepResult& result);
   // Truncates the cache to the longest prefix of `tokens` it holds (the same tokens at the
   // same positions) and returns the rest.
@@ -274,7 +278,7 @@ StepResult StreamVlnDriver::step(const Observation& observation) {
     const int frame_step = step_;
     post_background_job([this, frame_step] {
       StepResult tally;
-      embedding_of(frame_step, tally);
+      encode_cached(frame_step, tally);  // evicted meanwhile: no window wants it any more
     });
   }
   result.action = queue_.front();
@@ -341,11 +345,18 @@ void StreamVlnDriver::prefill_window_prefix(int window_start, uint64_t episode) 
 
 std::vector<float> StreamVlnDriver::embedding_of(int step, StepResult& result,
                                                  std::vector<float>* tower_mean) {
+  auto embedding = encode_cached(step, result, tower_mean);
+  if (!embedding) throw Error("driver: frame of step " + std::to_string(step) + " is not cached");
+  return std::move(*embedding);
+}
+
+std::optional<std::vector<float>> StreamVlnDriver::encode_cached(int step, StepResult& result,
+                                                                 std::vector<float>* tower_mean) {
   Image image;
   {
     std::lock_guard<std::mutex> lock(frames_mutex_);
     CachedFrame* frame = frames_.find(step);
-    if (!frame) throw Error("driver: frame of step " + std::to_string(step) + " is not cached");
+    if (!frame) return std::nullopt;
     // A call's frame enters the cache at its own step, so it is never encoded before its call.
     if (fast() && !frame->embedding.empty()) return frame->embedding;
     image = frame->image;

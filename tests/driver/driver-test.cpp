@@ -383,6 +383,17 @@ TEST(Driver, PipelinedSurvivesResetPauseAndDestruction) {
   driver->resume_background();
   for (int t = 12; t < 30; ++t) driver->step(observation_at(t));
   driver.reset();  // destroyed with its next window's prefix queued or running
+
+  // Chunks of 1..3 leave memory frames that are not call frames, encoded in the background;
+  // held back by a pause, some of those jobs find their frame evicted when they run.
+  options.min_chunk_actions = 1;
+  options.max_chunk_actions = 3;
+  auto uneven = Driver::create(*models.vision, *models.llm, options);
+  uneven->reset("Go to the bedroom.");
+  uneven->pause_background();
+  for (int t = 0; t < 80; ++t) uneven->step(observation_at(t));
+  uneven->resume_background();
+  for (int t = 80; t < 110; ++t) EXPECT_NO_THROW(uneven->step(observation_at(t))) << "step " << t;
 }
 
 }  // namespace edgevln::driver
