@@ -36,6 +36,11 @@ struct Totals {
   long tokens_in = 0, tokens_kept = 0;
   size_t peak_cache = 0;
   std::vector<double> window_start_ms, within_window_ms;  // time to action per call
+  std::vector<double> calls() const {
+    std::vector<double> all = window_start_ms;
+    all.insert(all.end(), within_window_ms.begin(), within_window_ms.end());
+    return all;
+  }
   std::vector<edgevln::Action> actions;
   std::vector<float> margins;  // per step: the call's decision margin (inf without a call)
 };
@@ -78,14 +83,12 @@ Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& fram
 }
 
 void print(const std::string& name, const Totals& t) {
-  std::vector<double> calls = t.window_start_ms;
-  calls.insert(calls.end(), t.within_window_ms.begin(), t.within_window_ms.end());
   std::printf(
       "%-9s time to action p50/p95/max ms: all calls %s | window starts %s | within windows %s\n"
       "%-9s compute %.1f ms/step (foreground %.1f, background %.1f, waited %.1f, redo %.1f) "
       "vision %.1f prefill %.1f decode %.1f | %d gen, %d redone, %d encodings, %.2f decode "
       "steps/gen, %.1f prefill tokens/gen, cache %.1f MB, pruned %.1f %%\n",
-      name.c_str(), edgevln::telemetry::latency_summary(calls).c_str(),
+      name.c_str(), edgevln::telemetry::latency_summary(t.calls()).c_str(),
       edgevln::telemetry::latency_summary(t.window_start_ms).c_str(),
       edgevln::telemetry::latency_summary(t.within_window_ms).c_str(), "", t.compute_ms / t.steps,
       t.step_ms / t.steps, t.background_ms / t.steps, t.wait_ms / t.steps, t.redo_ms / t.steps,
@@ -99,9 +102,7 @@ void print(const std::string& name, const Totals& t) {
 }
 
 double p95_of_calls(const Totals& t) {
-  std::vector<double> calls = t.window_start_ms;
-  calls.insert(calls.end(), t.within_window_ms.begin(), t.within_window_ms.end());
-  return edgevln::telemetry::percentile(calls, 0.95);
+  return edgevln::telemetry::percentile(t.calls(), 0.95);
 }
 
 }  // namespace

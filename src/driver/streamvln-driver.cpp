@@ -329,13 +329,11 @@ void StreamVlnDriver::prefill_window_prefix(int window_start, uint64_t episode) 
   const bool with_memory = window_start > 0;
   auto memory =
       with_memory ? memory_blocks(window_start, tally) : std::vector<std::vector<float>>{};
-  std::vector<Segment> prefix = {Segment::from_tokens(
-      reuse_cached_prefix(llm_.tokenize(window_opening_text(instruction_, with_memory))))};
-  if (with_memory) {
-    std::vector<float> rows;
-    for (const auto& block : memory) rows.insert(rows.end(), block.begin(), block.end());
-    if (!rows.empty()) prefix.push_back(Segment::from_embeddings(std::move(rows)));
-  }
+  std::vector<Segment> prefix =
+      with_memory
+          ? window_memory_prefix(instruction_, memory)
+          : std::vector<Segment>{Segment::from_text(window_opening_text(instruction_, false))};
+  prefix[0] = Segment::from_tokens(reuse_cached_prefix(llm_.tokenize(prefix[0].text)));
   if (!prefix[0].tokens.empty() || prefix.size() > 1) llm_.append(prefix);
   prefilled_memory_ = std::move(memory);
   prefilled_prune_ = tally.prune;

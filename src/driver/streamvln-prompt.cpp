@@ -28,17 +28,23 @@ std::string window_opening_text(const std::string& instruction, bool with_memory
          (with_memory ? kMemory : "");
 }
 
+std::vector<Segment> window_memory_prefix(const std::string& instruction,
+                                          const std::vector<std::vector<float>>& memory_blocks) {
+  std::vector<Segment> segments = {Segment::from_text(window_opening_text(instruction, true))};
+  std::vector<float> memory;
+  for (const auto& block : memory_blocks) memory.insert(memory.end(), block.begin(), block.end());
+  if (!memory.empty()) segments.push_back(Segment::from_embeddings(std::move(memory)));
+  return segments;
+}
+
 std::vector<Segment> window_first_turn(const std::string& instruction, bool with_memory,
                                        const std::vector<std::vector<float>>& memory_blocks,
                                        std::vector<float> current_frame, bool tap_current,
                                        const std::string& image_phrase) {
   std::vector<Segment> segments;
-  std::string text = window_opening_text(instruction, with_memory);
+  std::string text = window_opening_text(instruction, false);
   if (with_memory) {
-    segments.push_back(Segment::from_text(text));
-    std::vector<float> memory;
-    for (const auto& block : memory_blocks) memory.insert(memory.end(), block.begin(), block.end());
-    if (!memory.empty()) segments.push_back(Segment::from_embeddings(std::move(memory)));
+    segments = window_memory_prefix(instruction, memory_blocks);
     text = ".";
   }
   segments.push_back(Segment::from_text(text + " " + image_phrase));

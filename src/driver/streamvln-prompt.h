@@ -17,6 +17,11 @@ const std::vector<std::string>& streamvln_image_phrases();
 // the image phrase, which the same text segment goes on with (without).
 std::string window_opening_text(const std::string& instruction, bool with_memory);
 
+// A window's first turn up to its memory block, that block included (absent when pruning left
+// no row): what the turn shares with every frame that may become current.
+std::vector<Segment> window_memory_prefix(const std::string& instruction,
+                                          const std::vector<std::vector<float>>& memory_blocks);
+
 // First turn of a window: system prompt, task with the instruction, the memory sentence with
 // the memory blocks when `with_memory` (StreamVLN: every window but the one at step 0), the
 // current frame, then the empty assistant turn.

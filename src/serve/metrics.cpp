@@ -31,6 +31,10 @@ const std::vector<double>& request_bounds() {
 
 }  // namespace
 
+std::vector<double> Metrics::step_bounds() {
+  return {0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30};
+}
+
 Histogram::Histogram(std::vector<double> bounds)
     : bounds_(std::move(bounds)), counts_(bounds_.size() + 1, 0) {}
 
@@ -118,7 +122,7 @@ std::string Metrics::render(const Gauges& gauges) const {
   window_start_seconds_.render(out, "edgevln_time_to_action_seconds", "call=\"window_start\"");
   within_window_seconds_.render(out, "edgevln_time_to_action_seconds", "call=\"within_window\"");
   header(out, "edgevln_redone_calls_total", "counter",
-         "Model calls redone the faithful way: their decision margin was below the redo bound.");
+         "Model calls the redo guard computed the faithful way (docs/driver.md).");
   sample(out, "edgevln_redone_calls_total", "", static_cast<double>(redone_));
   header(out, "edgevln_phase_seconds_total", "counter", "Driver time by phase.");
   for (const auto& [phase, seconds] : phase_seconds_)

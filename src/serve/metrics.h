@@ -55,10 +55,11 @@ class Metrics {
   std::map<std::string, uint64_t> errors_;                     // by kind
   std::map<std::pair<std::string, int>, uint64_t> responses_;  // by route and status
   std::map<std::string, Histogram> request_seconds_;           // by route
-  Histogram step_seconds_{{0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30}};
-  Histogram generation_seconds_{{0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30}};
-  Histogram window_start_seconds_{generation_seconds_};
-  Histogram within_window_seconds_{generation_seconds_};
+  static std::vector<double> step_bounds();  // seconds, for the driver's histograms
+  Histogram step_seconds_{step_bounds()};
+  Histogram generation_seconds_{step_bounds()};
+  Histogram window_start_seconds_{step_bounds()};
+  Histogram within_window_seconds_{step_bounds()};
 };
 
 }  // namespace edgevln::serve
