@@ -5,15 +5,16 @@
 // redone calls, frame cache memory and pruning ratio.
 //
 // Usage: bench-driver-strategies LLM VISION FRAMES_DIR [TAP_LAYER [REPEATS [exact]]]
-//          [--action-period-ms MS] [--redo-margin X] [--strategies LIST]
+//          [--action-period-ms MS] [--redo-margin X] [--strategies LIST] [--calls CSV]
 // `exact`: F32 KV cache without flash attention (LanguageModel::Options::exact_attention).
 // --action-period-ms: how long the robot takes to execute one action; the replay waits that
 // long after each step, and the pipelined strategy works meanwhile (default 500: a legged
 // robot walking 25 cm at 0.5 m/s or turning 15 degrees at 30 degrees/s; docs/driver.md).
 // --redo-margin: DriverOptions::redo_margin (default: calibrated). --strategies: a comma list
-// of faithful, fast, pipelined (default all three). The repeats alternate the strategies, so
-// that all see the same machine load; each strategy's median repeat is reported. Exit 1 when
-// a strategy's actions differ from the first one's.
+// of faithful, fast, pipelined (default all three). --calls: one CSV row per model call of each
+// strategy's median repeat (its time to action and where it went). The repeats alternate the
+// strategies, so that all see the same machine load; each strategy's median repeat is reported.
+// Exit 1 when a strategy's actions differ from the first one's.
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
@@ -43,6 +44,7 @@ struct Totals {
   }
   std::vector<edgevln::Action> actions;
   std::vector<float> margins;  // per step: the call's decision margin (inf without a call)
+  std::vector<edgevln::StepResult> call_results;  // without features
 };
 
 Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& frames,
@@ -71,8 +73,11 @@ Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& fram
     t.prefill_tokens += r.prefill_tokens;
     t.tokens_in += r.prune.tokens_in;
     t.tokens_kept += r.prune.tokens_kept;
-    if (r.generated)
+    if (r.generated) {
       (r.window_start ? t.window_start_ms : t.within_window_ms).push_back(ms.total_ms);
+      t.call_results.push_back(r);
+      t.call_results.back().features.clear();
+    }
     const auto m = driver.memory();
     t.peak_cache = std::max(t.peak_cache, m.cached_embedding_bytes + m.cached_image_bytes);
     std::this_thread::sleep_for(action_period);  // the robot executes the action
@@ -101,6 +106,22 @@ void print(const std::string& name, const Totals& t) {
                   : 0.0);
 }
 
+void write_calls(const std::string& path, const std::vector<std::string>& names,
+                 const std::vector<Totals>& medians) {
+  FILE* out = std::fopen(path.c_str(), "w");
+  if (!out) throw edgevln::Error(path + ": cannot write");
+  std::fprintf(out,
+               "strategy,step,window_start,time_to_action_ms,wait_ms,vision_ms,prefill_ms,"
+               "decode_ms,redo_ms,prefill_tokens,redone\n");
+  for (size_t s = 0; s < names.size(); ++s)
+    for (const auto& r : medians[s].call_results)
+      std::fprintf(out, "%s,%d,%d,%.1f,%.1f,%.1f,%.1f,%.1f,%.1f,%d,%d\n", names[s].c_str(), r.step,
+                   r.window_start ? 1 : 0, r.timings.total_ms, r.timings.wait_ms,
+                   r.timings.vision_ms, r.timings.prefill_ms, r.timings.decode_ms,
+                   r.timings.redo_ms, r.prefill_tokens, r.redone ? 1 : 0);
+  if (std::fclose(out) != 0) throw edgevln::Error(path + ": cannot write");
+}
+
 double p95_of_calls(const Totals& t) {
   return edgevln::telemetry::percentile(t.calls(), 0.95);
 }
@@ -112,14 +133,17 @@ int main(int argc, char** argv) {
   int action_period_ms = 500;
   float redo_margin = -1.0f;
   std::string strategy_list = "faithful,fast,pipelined";
+  std::string calls_path;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    if ((arg == "--action-period-ms" || arg == "--redo-margin" || arg == "--strategies") &&
+    if ((arg == "--action-period-ms" || arg == "--redo-margin" || arg == "--strategies" ||
+         arg == "--calls") &&
         i + 1 < argc) {
       const std::string value = argv[++i];
       if (arg == "--action-period-ms") action_period_ms = std::atoi(value.c_str());
       if (arg == "--redo-margin") redo_margin = std::strtof(value.c_str(), nullptr);
       if (arg == "--strategies") strategy_list = value;
+      if (arg == "--calls") calls_path = value;
     } else {
       positional.push_back(arg);
     }
@@ -127,7 +151,7 @@ int main(int argc, char** argv) {
   if (positional.size() < 3 || action_period_ms < 0) {
     std::fprintf(stderr,
                  "usage: %s LLM.gguf VISION.gguf FRAMES_DIR [TAP_LAYER [REPEATS [exact]]] "
-                 "[--action-period-ms MS] [--redo-margin X] [--strategies LIST]\n",
+                 "[--action-period-ms MS] [--redo-margin X] [--strategies LIST] [--calls CSV]\n",
                  argv[0]);
     return 2;
   }
@@ -140,6 +164,9 @@ int main(int argc, char** argv) {
       llm_options.tap_layers = {std::atoi(positional[3].c_str())};
     const int repeats = std::max(1, positional.size() > 4 ? std::atoi(positional[4].c_str()) : 1);
     llm_options.exact_attention = positional.size() > 5 && positional[5] == "exact";
+    // The pipelined strategy's second sequence; the others use the first alone, and a
+    // sequence computes what a one-sequence model computes.
+    if (strategy_list.find("pipelined") != std::string::npos) llm_options.sequences = 2;
     auto llm = edgevln::LanguageModel::load(positional[0], llm_options);
     auto vision = edgevln::VisionEncoder::load(positional[1]);
     edgevln::DriverOptions options;
@@ -209,6 +236,7 @@ int main(int argc, char** argv) {
                   edgevln::telemetry::percentile(t.window_start_ms, 0.5) /
                       edgevln::telemetry::percentile(t.within_window_ms, 0.5));
     }
+    if (!calls_path.empty()) write_calls(calls_path, names, medians);
     std::printf("same actions: %s\n", same ? "yes" : "NO");
     return same ? 0 : 1;
   } catch (const edgevln::Error& e) {

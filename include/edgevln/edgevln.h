@@ -134,7 +134,6 @@ struct Generation {
   double decode_ms = 0;
 };
 
-// The LLM GGUF on llama.cpp, one sequence whose KV cache the caller manages by position.
 // Which positions of a LanguageModel::append keep logits: `count` of them, ending `skip_last`
 // positions before the end. A drafted continuation verified in the same pass needs the rows
 // before its tokens, not the one after its last token.
@@ -143,6 +142,8 @@ struct LogitRows {
   int skip_last = 0;
 };
 
+// The LLM GGUF on llama.cpp: one KV cache per sequence (one unless Options::sequences says
+// more), which the caller manages by position.
 class LanguageModel {
  public:
   struct Options {
@@ -153,6 +154,10 @@ class LanguageModel {
     std::vector<int> tap_layers;
     // F32 KV cache and no flash attention (whose CPU kernel rounds to F16): for parity checks.
     bool exact_attention = false;
+    // Sequences, each with a cache of `context` positions of its own (so the KV memory grows
+    // with them). What a sequence holds never changes what another computes: its logits are
+    // bit-identical to a one-sequence model's. The pipelined driver needs 2.
+    int sequences = 1;
   };
   static std::unique_ptr<LanguageModel> load(const std::string& path, const Options& options,
                                              const RuntimeOptions& runtime = {});
@@ -167,8 +172,13 @@ class LanguageModel {
   virtual std::vector<float> embed_tokens(const std::vector<int32_t>& tokens) const = 0;
   virtual std::string detokenize(const std::vector<int32_t>& tokens) const = 0;
 
+  virtual int sequence_count() const = 0;
+  // position, truncate, append, append_tokens and generate act on this sequence from now on
+  // (0 at first); the logits are those of the last append or decode, whichever its sequence.
+  virtual void use_sequence(int sequence) = 0;
+  virtual int sequence() const = 0;
   virtual int position() const = 0;
-  // Forgets every position >= `position` (the whole cache for 0).
+  // Forgets every position >= `position` (the whole sequence for 0).
   virtual void truncate(int position) = 0;
   // Appends segments at the current position, all or nothing.
   virtual PrefillResult append(const std::vector<Segment>& segments, LogitRows rows = {}) = 0;
@@ -189,10 +199,11 @@ class LanguageModel {
   // ggml's own kernels. Empty (the default): the whole vocabulary, from llama.cpp's head.
   virtual void restrict_logits(const std::vector<int32_t>& tokens) = 0;
 
-  // The cache's contents (every position's keys and values, and position()) as opaque bytes,
-  // and putting them back, so that several drivers can take turns on one model (edgevln
-  // serve): restoring leaves the cache exactly as it was saved. Logits are not included:
-  // append something before reading them. Restoring an empty state empties the cache.
+  // The cache's contents (every sequence's keys, values and position) as opaque bytes, and
+  // putting them back, so that several drivers can take turns on one model (edgevln serve):
+  // restoring leaves every sequence exactly as it was saved. Logits and the sequence in use are
+  // not included: append something before reading them. Restoring an empty state empties the
+  // cache.
   virtual std::vector<uint8_t> save_context() const = 0;
   virtual void restore_context(const std::vector<uint8_t>& state) = 0;
 };
@@ -264,9 +275,10 @@ struct DriverOptions {
     Fast,      // cached embeddings, prefix reuse, drafted chunk verified in one batch; same actions
     // Fast, and what can be done before a model call is done on a thread of the driver's own
     // while the robot executes its chunk: memory frames are encoded as they arrive, and the
-    // next window's prefix (system prompt, instruction, memory frames) is prefilled once its
-    // last memory frame has arrived. The same turns, tokens and positions; a call waits only
-    // for a background job already running (its `timings.wait_ms`).
+    // next window's prefix (system prompt, instruction, memory frames) is prefilled on the
+    // LLM's second sequence (LanguageModel::Options::sequences = 2) as its frames become
+    // final. The same turns, tokens and positions; a call waits only for the piece of
+    // background work running (its `timings.wait_ms`).
     Pipelined,
   };
   Strategy strategy = Strategy::Fast;

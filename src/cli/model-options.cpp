@@ -198,6 +198,9 @@ LoadedBackbone load_models(const ModelArgs& a) {
   llm_options.context = a.context;
   llm_options.tap_layers = taps;
   llm_options.exact_attention = a.exact_attention;
+  // The pipelined driver prefills the next window on a second sequence.
+  if (strategy_from_name(a.strategy) == DriverOptions::Strategy::Pipelined)
+    llm_options.sequences = 2;
   b.llm = LanguageModel::load(a.model, llm_options, runtime);
   b.vision = VisionEncoder::load(a.vision, runtime);
   if (b.stop_head) b.stop_head->check_backbone(*b.vision, *b.llm);

@@ -3,9 +3,11 @@
 // The models are not thread-safe, so the driver and the worker take turns: pause() returns once
 // no job runs (the one running is finished, not interrupted) and holds later jobs back until
 // resume(). Jobs still queued at pause() stay queued; a job checks for itself whether it is
-// still wanted when it starts.
+// still wanted when it starts, and a long one checks pause_requested() between its pieces and
+// returns early, so that a pause waits for one piece at most.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -25,6 +27,8 @@ class BackgroundWorker {
   // Milliseconds spent waiting for the running job. Pauses nest: each needs its resume().
   double pause();
   void resume();
+  // Whether a pause is waiting or in force: a running job's cue to stop at its next piece.
+  bool pause_requested() const { return pauses_ > 0; }
   void drop_queued();
   // Milliseconds the jobs that ended since the last call ran for.
   double take_busy_ms();
@@ -35,7 +39,7 @@ class BackgroundWorker {
   std::mutex mutex_;
   std::condition_variable changed_;
   std::deque<std::function<void()>> jobs_;
-  int pauses_ = 0;
+  std::atomic<int> pauses_{0};  // changed under mutex_; read by a running job
   bool running_ = false;
   bool stopping_ = false;
   double busy_ms_ = 0;

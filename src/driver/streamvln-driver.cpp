@@ -5,10 +5,10 @@
 // frames are encoded once and their embeddings cached, the system+instruction prefix survives
 // window resets, and the previous chunk is drafted after the prompt and verified in the same
 // forward pass (greedy speculative decoding: rejected positions leave the cache). The pipelined
-// one is the fast one with a worker thread that encodes memory frames and prefills the next
-// window's prefix between calls. Batches differ between the strategies and llama.cpp's kernels
-// are not batch-invariant, so a close decision of the fast or pipelined strategy is redone the
-// faithful way (FaithfulReplay).
+// one is the fast one with a worker thread that encodes memory frames and, on a second LLM
+// sequence, prefills the next window's prefix while the open window goes on (WindowPrefix). Batches
+// differ between the strategies and llama.cpp's kernels are not batch-invariant, so a close
+// decision of the fast or pipelined strategy is redone the faithful way (FaithfulReplay).
 #include <edgevln/edgevln.h>
 
 #include <algorithm>
@@ -31,6 +31,7 @@
 #include "driver/margin-guard.h"
 #include "driver/memory-schedule.h"
 #include "driver/streamvln-prompt.h"
+#include "driver/window-prefix.h"
 #include "prune/voxel-pruner.h"
 #include "stop/head-inputs.h"
 #include "stop/stop-trigger.h"
@@ -67,7 +68,9 @@ class StreamVlnDriver final : public Driver {
   // The same, or nothing when the frame is not (or no longer) cached.
   std::optional<std::vector<float>> encode_cached(int step, StepResult& result,
                                                   std::vector<float>* tower_mean = nullptr);
-  std::vector<std::vector<float>> memory_blocks(int window_start, StepResult& result);
+  // The memory frames at `steps`, pruned together (their pruning stats into `stats`).
+  std::vector<std::vector<float>> memory_blocks(const std::vector<int>& steps, StepResult& result,
+                                                PruneStats* stats);
   // Truncates the cache to the longest prefix of `tokens` it holds (the same tokens at the
   // same positions) and returns the rest.
   std::vector<int32_t> reuse_cached_prefix(std::vector<int32_t> tokens);
@@ -79,10 +82,11 @@ class StreamVlnDriver final : public Driver {
                        const DecisionTrace& first_trace);
   bool rank_decision(StepResult& result);
   std::string next_phrase();
-  // Pipelined: background jobs and when to post them.
+  // Pipelined: background jobs, the next window's prefix and the jobs that extend it.
   void post_background_job(std::function<void()> job);
-  void prefill_window_prefix(int window_start, uint64_t episode);
-  void plan_next_window();
+  void begin_next_prefix(int window_start);
+  WindowPrefix::RunRows run_rows(StepResult& tally);
+  void plan_background();
 
   VisionEncoder& vision_;
   LanguageModel& llm_;
@@ -93,7 +97,6 @@ class StreamVlnDriver final : public Driver {
 
   std::string instruction_;
   int step_ = 0;
-  int last_call_step_ = 0;
   bool window_open_ = false;
   int32_t pending_stop_ = -1;  // the previous answer's stop token, not yet in the cache
   std::deque<Action> queue_;
@@ -110,15 +113,12 @@ class StreamVlnDriver final : public Driver {
   // window's later calls are computed its way directly (close decisions come together).
   bool window_faithful_ = false;
 
-  // Pipelined: a prefix job prefills window `prefix_window_` of episode `episode_`; what it
-  // leaves in the cache is used when the call that opens that window finds it there.
+  int window_sequence_ = 0;  // the LLM sequence that holds the open window
+  // Pipelined: the next window's prefix, on the other sequence. Jobs extend it; the driver's
+  // thread begins it and uses it only while the worker is paused.
+  WindowPrefix next_prefix_;
+  std::atomic<bool> prefix_job_queued_{false};
   std::atomic<uint64_t> episode_{0};
-  std::atomic<int> prefix_window_{-1};  // posted; -1: none
-  int next_window_start_ = -1;          // the next call opens a window there; -1: it does not
-  int prefilled_window_ = -1;
-  int prefilled_position_ = -1;
-  std::vector<std::vector<float>> prefilled_memory_;
-  PruneStats prefilled_prune_;
   std::exception_ptr background_error_;  // guarded by frames_mutex_
 
   const StopHead* stop_head_;
@@ -154,6 +154,11 @@ StreamVlnDriver::StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm,
                 std::to_string(options.max_chunk_actions) + ", expected 1 <= min <= max");
   if (!std::isfinite(options.redo_margin))
     throw Error("driver: redo_margin must be finite (negative: calibrate, 0: never redo)");
+  if (options.strategy == DriverOptions::Strategy::Pipelined && llm.sequence_count() < 2)
+    throw Error(
+        "driver: the pipelined strategy prefills the next window on a second LLM "
+        "sequence, but the LLM was loaded with " +
+        std::to_string(llm.sequence_count()) + " (LanguageModel::Options::sequences = 2)");
   llm.restrict_logits(options.restricted_head ? decoder_.choosable_tokens()
                                               : std::vector<int32_t>{});
   if (stop_head_) {
@@ -188,10 +193,10 @@ void StreamVlnDriver::reset(const std::string& instruction) {
   if (worker_) {
     worker_->pause();
     worker_->drop_queued();
+    prefix_job_queued_ = false;
   }
   instruction_ = instruction;
   step_ = 0;
-  last_call_step_ = 0;
   window_open_ = false;
   pending_stop_ = -1;
   queue_.clear();
@@ -205,9 +210,7 @@ void StreamVlnDriver::reset(const std::string& instruction) {
   replay_.clear();
   episode_redo_margin_ = options_.redo_margin;
   ++episode_;
-  prefix_window_ = -1;
-  prefilled_window_ = -1;
-  next_window_start_ = 0;
+  next_prefix_.clear();
   if (stop_head_) {
     stop_episode_ = stop_head_->begin_episode();
     trigger_state_ = stop::TriggerState(stop_trigger_);
@@ -216,7 +219,8 @@ void StreamVlnDriver::reset(const std::string& instruction) {
       instruction_feature_ = stop::instruction_embedding(llm_, instruction);
   }
   if (worker_) {
-    plan_next_window();  // the first window's prefix needs only the instruction
+    begin_next_prefix(0);  // the first window's prefix needs only the instruction
+    plan_background();
     worker_->resume();
   }
 }
@@ -289,12 +293,7 @@ StepResult StreamVlnDriver::step(const Observation& observation) {
     frames_.evict(step_, schedule_);
   }
   if (worker_) {
-    if (calls) {
-      const int next_call = step_ + static_cast<int>(queue_.size());
-      const int w = options_.window_steps;
-      next_window_start_ = next_call / w > last_call_step_ / w ? next_call : -1;
-    }
-    plan_next_window();
+    plan_background();
     result.timings.background_ms = worker_->take_busy_ms();
   }
   result.timings.total_ms = ms_since(start);
@@ -312,33 +311,38 @@ void StreamVlnDriver::post_background_job(std::function<void()> job) {
   });
 }
 
-void StreamVlnDriver::plan_next_window() {
-  const int start = next_window_start_;
-  if (start < 0 || prefix_window_ == start) return;
-  // Every memory frame must have arrived: they all precede the window's start.
-  const auto steps = memory_steps(start, options_.memory_frames);
-  if (!steps.empty() && steps.back() >= step_) return;
-  prefix_window_ = start;
-  const uint64_t episode = episode_;
-  post_background_job([this, start, episode] { prefill_window_prefix(start, episode); });
+void StreamVlnDriver::begin_next_prefix(int window_start) {
+  const bool with_memory = window_start > 0;
+  auto steps =
+      with_memory ? memory_steps(window_start, options_.memory_frames) : std::vector<int>{};
+  auto runs = prune::independent_runs(steps, options_.prune);
+  next_prefix_.begin(1 - window_sequence_,
+                     llm_.tokenize(window_opening_text(instruction_, with_memory)),
+                     std::move(steps), std::move(runs));
 }
 
-void StreamVlnDriver::prefill_window_prefix(int window_start, uint64_t episode) {
-  if (episode_ != episode || prefix_window_ != window_start) return;  // reset or consumed
-  StepResult tally;
-  const bool with_memory = window_start > 0;
-  auto memory =
-      with_memory ? memory_blocks(window_start, tally) : std::vector<std::vector<float>>{};
-  std::vector<Segment> prefix =
-      with_memory
-          ? window_memory_prefix(instruction_, memory)
-          : std::vector<Segment>{Segment::from_text(window_opening_text(instruction_, false))};
-  prefix[0] = Segment::from_tokens(reuse_cached_prefix(llm_.tokenize(prefix[0].text)));
-  if (!prefix[0].tokens.empty() || prefix.size() > 1) llm_.append(prefix);
-  prefilled_memory_ = std::move(memory);
-  prefilled_prune_ = tally.prune;
-  prefilled_position_ = llm_.position();
-  prefilled_window_ = window_start;
+WindowPrefix::RunRows StreamVlnDriver::run_rows(StepResult& tally) {
+  return [this, &tally](const std::vector<int>& steps, PruneStats& stats) {
+    std::vector<float> rows;
+    for (const auto& block : memory_blocks(steps, tally, &stats))
+      rows.insert(rows.end(), block.begin(), block.end());
+    return rows;
+  };
+}
+
+// One job at a time extends the next window's prefix with what has become final; it stops at
+// a piece's end when a call (or a pause from outside) wants the models.
+void StreamVlnDriver::plan_background() {
+  if (next_prefix_.empty() || prefix_job_queued_.exchange(true)) return;
+  const int arrived_before = step_;
+  const uint64_t episode = episode_;
+  post_background_job([this, arrived_before, episode] {
+    prefix_job_queued_ = false;
+    if (episode_ != episode) return;
+    StepResult tally;
+    next_prefix_.extend(llm_, arrived_before, run_rows(tally),
+                        [this] { return worker_->pause_requested(); });
+  });
 }
 
 std::vector<float> StreamVlnDriver::embedding_of(int step, StepResult& result,
@@ -370,9 +374,9 @@ std::optional<std::vector<float>> StreamVlnDriver::encode_cached(int step, StepR
   return embedding;
 }
 
-std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(int window_start,
-                                                               StepResult& result) {
-  const auto steps = memory_steps(window_start, options_.memory_frames);
+std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(const std::vector<int>& steps,
+                                                               StepResult& result,
+                                                               PruneStats* stats) {
   std::vector<std::vector<float>> blocks;
   for (int s : steps) blocks.push_back(embedding_of(s, result));
   if (!options_.prune.enabled || blocks.empty()) return blocks;
@@ -388,9 +392,9 @@ std::vector<std::vector<float>> StreamVlnDriver::memory_blocks(int window_start,
       cell_pointers.push_back(frame && frame->has_cells ? &cells[i] : nullptr);
     }
   }
-  auto kept = prune::prune_memory_blocks(steps, blocks, cell_pointers, grid_,
-                                         static_cast<size_t>(llm_.embedding_dim()), options_.prune,
-                                         &result.prune);
+  auto kept =
+      prune::prune_memory_blocks(steps, blocks, cell_pointers, grid_,
+                                 static_cast<size_t>(llm_.embedding_dim()), options_.prune, stats);
   result.timings.prune_ms += ms_since(start);
   return kept;
 }
@@ -411,18 +415,32 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
   std::vector<float>* tower_mean = wants_vision_ ? &result.vision_feature : nullptr;
   const std::string phrase = next_phrase();
   std::vector<Segment> segments;
+  llm_.use_sequence(window_sequence_);
   if (!window_open_) {
     result.window_start = true;
     const bool with_memory = step > 0;
-    // A prefix the worker prefilled for this window is in the cache as it would be now: the
-    // same tokens at the same positions.
-    const bool prefilled = prefilled_window_ == step && llm_.position() == prefilled_position_;
     std::vector<std::vector<float>> memory;
-    if (prefilled) {
-      memory = std::move(prefilled_memory_);
-      result.prune = prefilled_prune_;
+    int prefix_positions = 0;
+    double prefix_ms = 0;
+    if (worker_) {
+      // What the worker has not appended of this window's prefix is appended now, in the
+      // same pieces; a window that opened later than foreseen may need other memory frames.
+      const auto steps =
+          with_memory ? memory_steps(step, options_.memory_frames) : std::vector<int>{};
+      if (!next_prefix_.is_for(llm_.tokenize(window_opening_text(instruction_, with_memory)),
+                               steps))
+        begin_next_prefix(step);
+      const auto prefix_start = Clock::now();
+      const double before = result.timings.vision_ms + result.timings.prune_ms;
+      prefix_positions =
+          next_prefix_.extend(llm_, step + 1, run_rows(result), [] { return false; });
+      prefix_ms =
+          ms_since(prefix_start) - (result.timings.vision_ms + result.timings.prune_ms - before);
+      window_sequence_ = next_prefix_.sequence();
+      memory = {next_prefix_.memory_rows()};
+      result.prune = next_prefix_.prune();
     } else if (with_memory) {
-      memory = memory_blocks(step, result);
+      memory = memory_blocks(memory_steps(step, options_.memory_frames), result, &result.prune);
     }
     segments = window_first_turn(instruction_, with_memory, memory,
                                  embedding_of(step, result, tower_mean), tap, phrase);
@@ -431,9 +449,22 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
       replay_.add_turn(segments);
     }
     window_faithful_ = false;
-    if (prefilled && with_memory) {
-      // The opening text and the memory block are the first two segments.
-      segments.erase(segments.begin(), segments.begin() + (segments[1].is_text() ? 1 : 2));
+    if (worker_) {
+      // The opening text and the memory block are in the window's sequence: with memory they
+      // are the first two segments, else the first segment begins with the opening text.
+      if (with_memory) {
+        segments.erase(segments.begin(), segments.begin() + (segments[1].is_text() ? 1 : 2));
+      } else {
+        const auto tokens = llm_.tokenize(segments[0].text);
+        const auto& held = next_prefix_.opening();
+        size_t common = 0;
+        while (common < tokens.size() && common < held.size() && tokens[common] == held[common])
+          ++common;
+        if (common < held.size()) llm_.truncate(static_cast<int>(common));
+        segments[0] = Segment::from_tokens(std::vector<int32_t>(
+            tokens.begin() + static_cast<std::ptrdiff_t>(common), tokens.end()));
+      }
+      begin_next_prefix((step / options_.window_steps + 1) * options_.window_steps);
     } else if (fast()) {
       // Keep the longest cached prefix of the first text segment; it is the same tokens at
       // the same positions, so reusing it changes nothing but the time.
@@ -443,15 +474,14 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     }
     pending_stop_ = -1;
     window_open_ = true;
+    result.prefill_tokens = prefix_positions;
+    result.timings.prefill_ms = prefix_ms;
   } else {
     segments = later_turn(embedding_of(step, result, tower_mean), tap, phrase);
     if (guarded()) replay_.add_turn(segments);
     if (pending_stop_ >= 0)
       segments.insert(segments.begin(), Segment::from_tokens({pending_stop_}));
   }
-  prefilled_window_ = -1;
-  prefix_window_ = -1;
-  last_call_step_ = step;
   DecisionTrace trace(decoder_.choosable_tokens());
   const bool may_redo = guarded() && !window_faithful_;
   auto tokens = decode_answer(std::move(segments), result, fast() && !window_faithful_,
@@ -532,9 +562,9 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
     return token;
   };
   const auto prefill = llm_.append(segments, rows);
-  result.prefill_tokens = prefill.tokens - static_cast<int>(draft.size());
-  result.timings.prefill_ms = prefill.ms;
-  result.timings.tap_ms = prefill.tap_ms;
+  result.prefill_tokens += prefill.tokens - static_cast<int>(draft.size());
+  result.timings.prefill_ms += prefill.ms;
+  result.timings.tap_ms += prefill.tap_ms;
   if (prefill.tapped_rows > 0) {
     const size_t dim = static_cast<size_t>(llm_.embedding_dim());
     for (const std::vector<float>& tapped : prefill.tapped) {

@@ -43,6 +43,8 @@ namespace edgevln::llm {
 
 namespace {
 
+constexpr int kMaxSequences = 4;
+
 // State the eval callback reads: which tensors to copy and which rows of this ubatch, and
 // whether to take the final-norm rows and stop before llama.cpp's output head.
 struct Tap {
@@ -91,7 +93,10 @@ class LlamaLanguageModel final : public LanguageModel {
   std::vector<int32_t> tokenize(const std::string& text) const override;
   std::vector<float> embed_tokens(const std::vector<int32_t>& tokens) const override;
   std::string detokenize(const std::vector<int32_t>& tokens) const override;
-  int position() const override { return position_; }
+  int sequence_count() const override { return static_cast<int>(positions_.size()); }
+  void use_sequence(int sequence) override;
+  int sequence() const override { return sequence_; }
+  int position() const override { return positions_[static_cast<size_t>(sequence_)]; }
   void truncate(int position) override;
   PrefillResult append(const std::vector<Segment>& segments, LogitRows rows) override;
   PrefillResult append_tokens(const std::vector<int32_t>& tokens) override;
@@ -115,6 +120,7 @@ class LlamaLanguageModel final : public LanguageModel {
   };
   PrefillResult append_pieces(const std::vector<Piece>& pieces, LogitRows rows);
   void require_room(int count) const;
+  int& cursor() { return positions_[static_cast<size_t>(sequence_)]; }
   // One llama_decode of at most n_batch rows; logits are kept for rows in
   // [logits_from, logits_end), and the rows in `tap_rows` (indices into this chunk) are tapped.
   void decode_chunk(const int32_t* tokens, const float* embeddings, int count, int logits_from,
@@ -125,7 +131,8 @@ class LlamaLanguageModel final : public LanguageModel {
   llama_context* ctx_ = nullptr;
   const llama_vocab* vocab_ = nullptr;
   int n_embd_ = 0, n_layer_ = 0, n_ctx_ = 0, n_batch_ = 0;
-  int position_ = 0;
+  std::vector<int> positions_;  // per sequence
+  int sequence_ = 0;
   size_t n_vocab_ = 0;
   std::vector<int> tap_layers_;
   // embed_tokens' reader, opened on first use
@@ -166,6 +173,9 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   tap_layers_ = options.tap_layers;
   if (options.context < 16 || options.batch < 1)
     throw Error("language model: context must be >= 16 tokens and batch >= 1");
+  if (options.sequences < 1 || options.sequences > kMaxSequences)
+    throw Error("language model: sequences " + std::to_string(options.sequences) +
+                ", expected 1.." + std::to_string(kMaxSequences));
   // Beyond it RoPE runs past what the model was trained on, and a huge value would only stall
   // in the KV cache's allocation.
   if (static_cast<uint32_t>(options.context) > n_ctx_train)
@@ -181,9 +191,9 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
                     (runtime.weight_loading == Loading::automatic && runtime.repack_weights &&
                      runtime.gpu_layers == 0);
   // Otherwise llama.cpp's own choice: it maps unless a device cannot use a mapped file.
-  mp.load_mode = read ? LLAMA_LOAD_MODE_NONE
-                      : runtime.weight_loading == Loading::mapped ? LLAMA_LOAD_MODE_MMAP
-                                                                  : LLAMA_LOAD_MODE_AUTO;
+  mp.load_mode = read                                        ? LLAMA_LOAD_MODE_NONE
+                 : runtime.weight_loading == Loading::mapped ? LLAMA_LOAD_MODE_MMAP
+                                                             : LLAMA_LOAD_MODE_AUTO;
   model_ = llama_model_load_from_file(path.c_str(), mp);
   if (!model_) throw Error(path + ": llama.cpp could not load the model");
   vocab_ = llama_model_get_vocab(model_);
@@ -194,10 +204,14 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
   llama_context_params cp = llama_context_default_params();
   n_ctx_ = options.context;
   n_batch_ = std::min(options.batch, options.context);
-  cp.n_ctx = static_cast<uint32_t>(n_ctx_);
+  positions_.assign(static_cast<size_t>(options.sequences), 0);
+  // A cache of its own per sequence (llama.cpp's non-unified streams), so that none attends
+  // over, or is placed among, another's cells.
+  cp.n_ctx = static_cast<uint32_t>(n_ctx_ * options.sequences);
+  cp.kv_unified = false;
   cp.n_batch = static_cast<uint32_t>(n_batch_);
   cp.n_ubatch = static_cast<uint32_t>(n_batch_);  // one ubatch per decode: tap rows stay put
-  cp.n_seq_max = 1;
+  cp.n_seq_max = static_cast<uint32_t>(options.sequences);
   cp.n_threads = threads;
   cp.n_threads_batch = threads;
   cp.no_perf = true;
@@ -285,50 +299,86 @@ std::vector<float> LlamaLanguageModel::embed_tokens(const std::vector<int32_t>& 
   return rows;
 }
 
+void LlamaLanguageModel::use_sequence(int sequence) {
+  if (sequence < 0 || sequence >= sequence_count())
+    throw Error("language model: sequence " + std::to_string(sequence) + ", expected 0.." +
+                std::to_string(sequence_count() - 1) + " (LanguageModel::Options::sequences)");
+  sequence_ = sequence;
+}
+
 void LlamaLanguageModel::truncate(int position) {
-  if (position < 0 || position > position_)
+  if (position < 0 || position > cursor())
     throw Error("language model: cannot truncate to position " + std::to_string(position) +
-                " (context holds " + std::to_string(position_) + ")");
-  if (position == 0) {
+                " (context holds " + std::to_string(cursor()) + ")");
+  if (position == 0 && sequence_count() == 1) {
     llama_memory_clear(llama_get_memory(ctx_), true);
-  } else if (!llama_memory_seq_rm(llama_get_memory(ctx_), 0, position, -1)) {
+  } else if (!llama_memory_seq_rm(llama_get_memory(ctx_), sequence_, position, -1)) {
     throw Error("language model: llama.cpp refused to drop positions from " +
                 std::to_string(position));
   }
-  position_ = position;
+  cursor() = position;
   logit_rows_.clear();
 }
 
-// Layout: position() as 4 little-endian bytes, then llama.cpp's state of sequence 0.
+void put_le(std::vector<uint8_t>& out, uint64_t value, int bytes) {
+  for (int i = 0; i < bytes; ++i) out.push_back(static_cast<uint8_t>(value >> (8 * i)));
+}
+
+bool get_le(const std::vector<uint8_t>& in, size_t& at, int bytes, uint64_t& value) {
+  if (in.size() - at < static_cast<size_t>(bytes)) return false;
+  value = 0;
+  for (int i = 0; i < bytes; ++i) value |= static_cast<uint64_t>(in[at++]) << (8 * i);
+  return true;
+}
+
+// Layout, little-endian: the sequence count (4 bytes), then per sequence its position
+// (4 bytes), the size of llama.cpp's state of it (8 bytes) and that state.
 std::vector<uint8_t> LlamaLanguageModel::save_context() const {
-  const size_t size = llama_state_seq_get_size(ctx_, 0);
-  std::vector<uint8_t> state(4 + size);
-  const auto position = static_cast<uint32_t>(position_);
-  for (size_t i = 0; i < 4; ++i) state[i] = static_cast<uint8_t>(position >> (8 * i));
-  if (llama_state_seq_get_data(ctx_, state.data() + 4, size, 0) != size)
-    throw Error("language model: llama.cpp could not save the context (" + std::to_string(size) +
-                " bytes)");
+  std::vector<uint8_t> state;
+  put_le(state, positions_.size(), 4);
+  for (int s = 0; s < sequence_count(); ++s) {
+    const size_t size = llama_state_seq_get_size(ctx_, s);
+    put_le(state, static_cast<uint64_t>(positions_[static_cast<size_t>(s)]), 4);
+    put_le(state, size, 8);
+    const size_t at = state.size();
+    state.resize(at + size);
+    if (llama_state_seq_get_data(ctx_, state.data() + at, size, s) != size)
+      throw Error("language model: llama.cpp could not save the context of sequence " +
+                  std::to_string(s) + " (" + std::to_string(size) + " bytes)");
+  }
   return state;
 }
 
 void LlamaLanguageModel::restore_context(const std::vector<uint8_t>& state) {
-  truncate(0);
+  llama_memory_clear(llama_get_memory(ctx_), true);
+  std::fill(positions_.begin(), positions_.end(), 0);
+  logit_rows_.clear();
   if (state.empty()) return;
-  uint32_t position = 0;
-  if (state.size() > 4)
-    for (size_t i = 0; i < 4; ++i) position |= static_cast<uint32_t>(state[i]) << (8 * i);
-  if (state.size() <= 4 || position > static_cast<uint32_t>(n_ctx_) ||
-      llama_state_seq_set_data(ctx_, state.data() + 4, state.size() - 4, 0) == 0) {
+  std::vector<int> positions(positions_.size(), 0);
+  size_t at = 0;
+  uint64_t count = 0;
+  bool restored = get_le(state, at, 4, count) && count == positions.size();
+  for (size_t s = 0; s < positions.size() && restored; ++s) {
+    uint64_t position = 0, size = 0;
+    restored = get_le(state, at, 4, position) && get_le(state, at, 8, size) &&
+               position <= static_cast<uint64_t>(n_ctx_) && size <= state.size() - at &&
+               (size == 0 || llama_state_seq_set_data(ctx_, state.data() + at, size,
+                                                      static_cast<llama_seq_id>(s)) == size);
+    positions[s] = static_cast<int>(position);
+    at += size;
+  }
+  restored = restored && at == state.size();
+  if (!restored) {
     llama_memory_clear(llama_get_memory(ctx_), true);
     throw Error("language model: cannot restore a context of " + std::to_string(state.size()) +
                 " bytes: it was not saved by save_context() of this model");
   }
-  position_ = static_cast<int>(position);
+  positions_ = positions;
 }
 
 void LlamaLanguageModel::require_room(int count) const {
-  if (position_ + count > n_ctx_)
-    throw Error("language model: context full: " + std::to_string(position_) + " + " +
+  if (position() + count > n_ctx_)
+    throw Error("language model: context full: " + std::to_string(position()) + " + " +
                 std::to_string(count) + " tokens exceed the " + std::to_string(n_ctx_) +
                 "-token KV cache (raise --context)");
 }
@@ -346,9 +396,9 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
     } else {
       batch.token[i] = tokens[i];
     }
-    batch.pos[i] = position_ + i;
+    batch.pos[i] = cursor() + i;
     batch.n_seq_id[i] = 1;
-    batch.seq_id[i][0] = 0;
+    batch.seq_id[i][0] = sequence_;
     batch.logits[i] = i >= logits_from && i < logits_end;
   }
   const int first_kept = std::max(logits_from, 0), end_kept = std::min(logits_end, count);
@@ -364,7 +414,7 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
   llama_batch_free(batch);
   if (status != 0)
     throw Error("language model: llama_decode failed with status " + std::to_string(status));
-  position_ += count;
+  cursor() += count;
   result->tokens += count;
   result->tapped_rows += static_cast<int>(tap_rows.size());
   if (kept == 0) return;
@@ -441,11 +491,11 @@ PrefillResult LlamaLanguageModel::append(const std::vector<Segment>& segments, L
     if (piece.count > 0) pieces.push_back(piece);
   }
   // All or nothing: a failed append leaves the cache as it was.
-  const int start_position = position_;
+  const int start_position = position();
   try {
     return append_pieces(pieces, rows);
   } catch (...) {
-    if (position_ != start_position) truncate(start_position);
+    if (position() != start_position) truncate(start_position);
     throw;
   }
 }

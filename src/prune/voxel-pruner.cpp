@@ -91,6 +91,23 @@ PruneResult prune_memory(const std::vector<MemoryFrame>& frames, const PruneOpti
   return result;
 }
 
+std::vector<size_t> independent_runs(const std::vector<int>& steps, const PruneOptions& options) {
+  std::vector<size_t> ends;
+  for (size_t f = 0; f < steps.size(); ++f) {
+    const bool run_ends = f + 1 == steps.size() || !options.enabled ||
+                          steps[f + 1] / options.bucket_steps != steps[f] / options.bucket_steps;
+    if (run_ends) ends.push_back(f + 1);
+  }
+  return ends;
+}
+
+void add_stats(PruneStats& into, const PruneStats& more) {
+  into.tokens_in += more.tokens_in;
+  into.tokens_kept += more.tokens_kept;
+  into.frames_in += more.frames_in;
+  into.frames_dropped += more.frames_dropped;
+}
+
 std::vector<std::vector<float>> prune_memory_blocks(const std::vector<int>& steps,
                                                     const std::vector<std::vector<float>>& blocks,
                                                     const std::vector<const CellVoxels*>& cells,

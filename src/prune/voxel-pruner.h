@@ -30,6 +30,15 @@ struct PruneResult {
 // order or negative, K <= 0, or θ outside [0, 1].
 PruneResult prune_memory(const std::vector<MemoryFrame>& frames, const PruneOptions& options);
 
+// Where the frames at `steps` (time order) split into runs that prune_memory decides
+// independently of one another: the end index of each run. A frame's tokens depend only on the
+// later frames of its temporal bucket, so a run is a bucket; each frame is its own run when
+// pruning is off. Pruning the runs one by one gives what pruning them together gives.
+std::vector<size_t> independent_runs(const std::vector<int>& steps, const PruneOptions& options);
+
+// Adds the counts of `more` to `into`: the stats of runs pruned one by one.
+void add_stats(PruneStats& into, const PruneStats& more);
+
 // A window's memory blocks (one per frame, tokens x dim floats) with the pruned tokens and the
 // dropped frames removed: what the driver re-injects. `cells[f]` is null for a frame without
 // voxels (no depth or pose): all its tokens stay. Returned blocks keep their time order.

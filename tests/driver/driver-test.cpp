@@ -52,6 +52,7 @@ Models tiny_models(int tap_layer) {
   const auto files = test::tiny_backbone();
   LanguageModel::Options options;
   options.context = 4096;
+  options.sequences = 2;  // for the pipelined strategy; the others use sequence 0 alone
   if (tap_layer != -1) options.tap_layers = {tap_layer};
   return {VisionEncoder::load(files.vision_path), LanguageModel::load(files.llm_path, options)};
 }
@@ -204,6 +205,58 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
   std::set<Action> seen;
   for (const auto& r : expected) seen.insert(r.action);
   EXPECT_GE(seen.size(), 2u) << "the constrained tiny model should produce varied actions";
+}
+
+// The next window's prefix goes in pieces with fixed bounds on a sequence of its own, so how
+// much of it the worker appended before the call, and when, changes no value: with the guard
+// off, a run where the worker has no time and runs where it has plenty (a window's last chunk
+// or every step) give the same margins and tapped features to the bit. Chunks of 1..4 leave
+// memory frames that are no call's, and a drifted window start re-plans its memory.
+TEST(Driver, PipelinedValuesDoNotDependOnTiming) {
+  auto models = tiny_models(/*tap_layer=*/3);
+  DriverOptions options;
+  options.constrain_to_actions = true;
+  options.max_chunk_actions = 4;
+  options.redo_margin = 0;
+  options.strategy = DriverOptions::Strategy::Pipelined;
+  auto driver = Driver::create(*models.vision, *models.llm, options);
+  const auto rushed = drive(*driver, 100);
+  const auto paced = drive(*driver, 100, std::chrono::milliseconds(300));
+  const auto leisurely = [&] {
+    driver->reset("Walk past the sofa, turn left at the kitchen and stop by the fridge.");
+    std::vector<StepResult> results;
+    for (int t = 0; t < 100; ++t) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      results.push_back(driver->step(observation_at(t)));
+    }
+    return results;
+  }();
+  int windows = 0, prefilled = 0;
+  for (const auto* run : {&paced, &leisurely}) {
+    for (size_t t = 0; t < rushed.size(); ++t) {
+      const auto& a = rushed[t];
+      const auto& b = (*run)[t];
+      ASSERT_EQ(b.action, a.action) << "step " << t;
+      ASSERT_EQ(b.generated, a.generated) << "step " << t;
+      if (!a.generated) continue;
+      EXPECT_EQ(b.decision_margin, a.decision_margin) << "step " << t;
+      EXPECT_EQ(b.features, a.features) << "step " << t;
+      EXPECT_EQ(b.prune.tokens_kept, a.prune.tokens_kept) << "step " << t;
+      if (!a.window_start || t == 0) continue;
+      ++windows;
+      prefilled += b.prefill_tokens < a.prefill_tokens;
+    }
+  }
+  EXPECT_GE(windows, 4);
+  EXPECT_GE(prefilled, 3)
+      << "memory windows whose prefix the worker had appended, at least in part";
+
+  DriverOptions one_sequence;
+  one_sequence.strategy = DriverOptions::Strategy::Pipelined;
+  LanguageModel::Options llm_options;
+  auto single = LanguageModel::load(test::tiny_backbone().llm_path, llm_options);
+  EXPECT_THROW(Driver::create(*models.vision, *single, one_sequence), Error)
+      << "the pipelined strategy needs a second sequence";
 }
 
 // StreamVLN assumes 4-action chunks (its issue #80). Here a chunk of any length is executed

@@ -93,6 +93,81 @@ TEST(LanguageModel, SavedContextRestoresExactly) {
   EXPECT_EQ(llm->position(), 0);
 }
 
+// A second sequence is a cache of its own: whatever it holds, and whenever it was filled, the
+// first computes bit for bit what a one-sequence model computes, and both survive a save.
+TEST(LanguageModel, SequencesAreIndependentCaches) {
+  const auto files = test::tiny_backbone();
+  LanguageModel::Options options;
+  options.context = 1024;
+  options.tap_layers = {3};
+  auto single = LanguageModel::load(files.llm_path, options);
+  options.sequences = 2;
+  auto pair = LanguageModel::load(files.llm_path, options);
+  EXPECT_EQ(single->sequence_count(), 1);
+  EXPECT_EQ(pair->sequence_count(), 2);
+  EXPECT_EQ(pair->context_size(), 1024) << "each sequence has the whole context";
+
+  const auto turn =
+      driver::first_turn("Go to the kitchen.", {frame_rows(16, 0.1f)}, frame_rows(16, 0.3f), true);
+  const auto other =
+      driver::first_turn("Leave the house.", {frame_rows(16, 0.6f)}, frame_rows(16, 0.9f), false);
+  const auto expected = single->append(turn, LogitRows{4, 0});
+  std::vector<std::vector<float>> expected_rows;
+  for (int r = 0; r < single->logit_row_count(); ++r)
+    expected_rows.emplace_back(single->logit_row(r), single->logit_row(r) + single->vocab_size());
+  const auto expected_tokens = single->generate(5, {}).tokens;
+
+  // Sequence 1 is filled first, then again between the turn and its continuation.
+  pair->use_sequence(1);
+  pair->append(other);
+  const int other_position = pair->position();
+  pair->use_sequence(0);
+  EXPECT_EQ(pair->position(), 0);
+  const auto actual = pair->append(turn, LogitRows{4, 0});
+  EXPECT_EQ(actual.tapped, expected.tapped);
+  ASSERT_EQ(pair->logit_row_count(), 4);
+  for (int r = 0; r < 4; ++r)
+    EXPECT_EQ(std::vector<float>(pair->logit_row(r), pair->logit_row(r) + pair->vocab_size()),
+              expected_rows[static_cast<size_t>(r)])
+        << "row " << r;
+  pair->use_sequence(1);
+  pair->append_tokens({198, 198});
+  pair->truncate(other_position);
+  pair->use_sequence(0);
+  pair->append_tokens({expected_tokens[0]});
+  pair->truncate(pair->position() - 1);
+  pair->append_tokens({expected_tokens[0]});
+  std::vector<int32_t> continued = {expected_tokens[0]};
+  const auto rest = pair->generate(4, {}).tokens;
+  continued.insert(continued.end(), rest.begin(), rest.end());
+  EXPECT_EQ(continued, expected_tokens);
+
+  // Emptying one sequence leaves the other; a saved context holds both.
+  const auto saved = pair->save_context();
+  const int position = pair->position();
+  pair->use_sequence(1);
+  pair->truncate(0);
+  EXPECT_EQ(pair->position(), 0);
+  pair->use_sequence(0);
+  EXPECT_EQ(pair->position(), position);
+  pair->restore_context(saved);
+  EXPECT_EQ(pair->position(), position);
+  pair->use_sequence(1);
+  EXPECT_EQ(pair->position(), other_position);
+  pair->append_tokens({198});  // the restored sequence 1 decodes as the unsaved one did
+  const auto after_restore = pair->logits();
+  pair->truncate(0);
+  pair->append(other);
+  pair->append_tokens({198});
+  EXPECT_EQ(pair->logits(), after_restore);
+
+  EXPECT_THROW(pair->use_sequence(2), Error);
+  EXPECT_THROW(pair->use_sequence(-1), Error);
+  EXPECT_THROW(single->restore_context(saved), Error) << "two sequences into one";
+  options.sequences = 0;
+  EXPECT_THROW(LanguageModel::load(files.llm_path, options), Error);
+}
+
 TEST(LanguageModel, TapReturnsTheMarkedRowsFromTheSameForwardPass) {
   auto llm = tiny_llm(/*tap_layer=*/3);
   auto prompt =

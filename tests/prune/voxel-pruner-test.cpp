@@ -116,6 +116,44 @@ TEST(VoxelPruner, FramesInDifferentBucketsAreNotPrunedAgainstEachOther) {
             4 * kTokens);
 }
 
+// The pipelined driver prunes a window's memory run by run as the runs become final.
+TEST(VoxelPruner, IndependentRunsPruneAsTheWholeDoes) {
+  const CellVoxels a = compute_cell_voxels(
+      wall_observation(kSize, kSize, kCamera, yaw_pose(0.3, -1, 1.25, 4), 2.7f), kGrid, {});
+  const CellVoxels b = compute_cell_voxels(
+      wall_observation(kSize, kSize, kCamera, yaw_pose(0.0, -1, 1.25, 4), 2.7f), kGrid, {});
+  const std::vector<int> steps = {0, 8, 16, 24, 32, 40, 48, 56};
+  const std::vector<const CellVoxels*> cells = {&a, &b, &a, &a, &b, &a, &b, &b};
+  EXPECT_EQ(independent_runs(steps, {}), (std::vector<size_t>{2, 4, 6, 8}));
+  EXPECT_EQ(independent_runs({0, 4, 8, 12, 16, 20, 24, 28}, {}), (std::vector<size_t>{4, 8}));
+  PruneOptions off;
+  off.enabled = false;
+  EXPECT_EQ(independent_runs({0, 4, 8}, off), (std::vector<size_t>{1, 2, 3}));
+  EXPECT_TRUE(independent_runs({}, {}).empty());
+
+  std::vector<MemoryFrame> frames;
+  for (size_t f = 0; f < steps.size(); ++f) frames.push_back({steps[f], cells[f]});
+  const PruneResult whole = prune_memory(frames, {});
+  EXPECT_GT(whole.stats.tokens_in, whole.stats.tokens_kept) << "the runs must prune something";
+  PruneStats summed;
+  size_t begin = 0;
+  for (size_t end : independent_runs(steps, {})) {
+    const PruneResult run =
+        prune_memory(std::vector<MemoryFrame>(frames.begin() + static_cast<std::ptrdiff_t>(begin),
+                                              frames.begin() + static_cast<std::ptrdiff_t>(end)),
+                     {});
+    for (size_t f = begin; f < end; ++f) {
+      EXPECT_EQ(run.kept_rows[f - begin], whole.kept_rows[f]) << "frame " << f;
+      EXPECT_EQ(run.dropped[f - begin], whole.dropped[f]) << "frame " << f;
+    }
+    add_stats(summed, run.stats);
+    begin = end;
+  }
+  EXPECT_EQ(summed.tokens_kept, whole.stats.tokens_kept);
+  EXPECT_EQ(summed.tokens_in, whole.stats.tokens_in);
+  EXPECT_EQ(summed.frames_dropped, whole.stats.frames_dropped);
+}
+
 TEST(VoxelPruner, InvalidDepthAndMissingPoseKeepTokens) {
   const Pose pose = yaw_pose(0, 0, 1.25, 0);
   const float nan = std::numeric_limits<float>::quiet_NaN();

@@ -26,6 +26,7 @@ inline TinyModels load_tiny_models(const std::vector<int>& tap_layers = {}) {
   const auto files = tiny_backbone();
   LanguageModel::Options options;
   options.context = 4096;
+  options.sequences = 2;  // for the pipelined strategy; the others use sequence 0 alone
   options.tap_layers = tap_layers;
   return TinyModels{VisionEncoder::load(files.vision_path),
                     LanguageModel::load(files.llm_path, options)};

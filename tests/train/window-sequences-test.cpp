@@ -37,6 +37,10 @@ class LoggingLanguageModel final : public LanguageModel {
     return m_->embed_tokens(t);
   }
   std::string detokenize(const std::vector<int32_t>& t) const override { return m_->detokenize(t); }
+  // One sequence: the log follows sequence 0, the only one the faithful and fast drivers use.
+  int sequence_count() const override { return 1; }
+  void use_sequence(int sequence) override { m_->use_sequence(sequence); }
+  int sequence() const override { return m_->sequence(); }
   int position() const override { return m_->position(); }
   void truncate(int position) override {
     if (position == 0 && !current_.tokens.empty()) finished_.push_back(current_);

@@ -1,0 +1,61 @@
+// The next window's prefix — its opening text, then its memory frames' pruned rows — built on
+// an LLM sequence of its own while the open window goes on (the pipelined strategy).
+//
+// It is appended in pieces whose bounds depend only on the prompt (kPiecePositions positions,
+// never across the text or a run of memory frames), so the sequence holds the same values
+// whoever appends a piece, the worker or the call, and whenever. Memory frames become final
+// run by run (prune::independent_runs): a run is pruned and appended once its last frame has
+// arrived, after the runs before it.
+#pragma once
+
+#include <edgevln/edgevln.h>
+
+#include <functional>
+#include <vector>
+
+namespace edgevln::driver {
+
+class WindowPrefix {
+ public:
+  static constexpr int kPiecePositions = 64;
+  // The pruned rows (rows x embedding_dim) of one run of memory frames, and what pruning did.
+  using RunRows = std::function<std::vector<float>(const std::vector<int>& steps, PruneStats&)>;
+
+  // Starts over, on `sequence`, for a window opening with these tokens and re-injecting the
+  // frames of `memory_steps` (time order), which prune in runs ending at `run_ends`. The
+  // sequence is emptied by the first extend().
+  void begin(int sequence, std::vector<int32_t> opening, std::vector<int> memory_steps,
+             std::vector<size_t> run_ends);
+  void clear() { *this = WindowPrefix(); }
+  bool empty() const { return sequence_ < 0; }
+  bool is_for(const std::vector<int32_t>& opening, const std::vector<int>& memory_steps) const {
+    return !empty() && opening == opening_ && memory_steps == steps_;
+  }
+
+  // Appends, piece by piece, what is final once every frame before step `arrived_before` has
+  // arrived; returns after any piece for which `yield` says so. Returns the positions appended.
+  // Leaves `llm` on this prefix's sequence.
+  int extend(LanguageModel& llm, int arrived_before, const RunRows& rows_of,
+             const std::function<bool()>& yield);
+  bool complete() const;
+
+  int sequence() const { return sequence_; }
+  const std::vector<int32_t>& opening() const { return opening_; }
+  // The memory rows appended so far, in order: the window's memory block once complete().
+  const std::vector<float>& memory_rows() const { return rows_; }
+  const PruneStats& prune() const { return prune_; }
+
+ private:
+  int sequence_ = -1;
+  bool emptied_ = false;
+  std::vector<int32_t> opening_;
+  size_t opening_done_ = 0;
+  std::vector<int> steps_;
+  std::vector<size_t> run_ends_;
+  size_t runs_pruned_ = 0;  // runs whose rows are in rows_
+  std::vector<float> rows_;
+  size_t row_floats_done_ = 0;  // of rows_, in the cache
+  PruneStats prune_;
+};
+
+}  // namespace edgevln::driver
