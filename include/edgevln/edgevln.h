@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -21,6 +22,12 @@ namespace edgevln {
 class Error : public std::runtime_error {
  public:
   explicit Error(const std::string& message) : std::runtime_error(message) {}
+};
+
+// Thrown by a computation that was asked to stop (LanguageModel::set_interrupt).
+class Interrupted : public Error {
+ public:
+  using Error::Error;
 };
 
 // VLN-CE action codes.
@@ -172,6 +179,9 @@ class LanguageModel {
   virtual std::vector<float> embed_tokens(const std::vector<int32_t>& tokens) const = 0;
   virtual std::string detokenize(const std::vector<int32_t>& tokens) const = 0;
 
+  // Positions per forward pass: an append is decoded segment by segment, each in runs of this
+  // many from the segment's start.
+  virtual int batch_size() const = 0;
   virtual int sequence_count() const = 0;
   // position, truncate, append, append_tokens and generate act on this sequence from now on
   // (0 at first); the logits are those of the last append or decode, whichever its sequence.
@@ -198,6 +208,10 @@ class LanguageModel {
   // llama.cpp's output head is skipped: the model multiplies by these rows of it alone, with
   // ggml's own kernels. Empty (the default): the whole vocabulary, from llama.cpp's head.
   virtual void restrict_logits(const std::vector<int32_t>& tokens) = 0;
+  // While `interrupted` returns true (it is asked between the graph's operations, from a
+  // computing thread), append, append_tokens and generate stop and throw Interrupted, leaving
+  // the sequence as it was before the call. Empty (the default): never.
+  virtual void set_interrupt(std::function<bool()> interrupted) = 0;
 
   // The cache's contents (every sequence's keys, values and position) as opaque bytes, and
   // putting them back, so that several drivers can take turns on one model (edgevln serve):

@@ -10,10 +10,16 @@
 namespace edgevln {
 
 namespace {
+thread_local bool quiet_errors = false;
+
 void filtered_log(ggml_log_level level, const char* text, void* verbose) {
-  if (verbose || level == GGML_LOG_LEVEL_ERROR) std::fputs(text, stderr);
+  if (verbose || (level == GGML_LOG_LEVEL_ERROR && !quiet_errors)) std::fputs(text, stderr);
 }
 }  // namespace
+
+void quiet_backend_errors(bool quiet) {
+  quiet_errors = quiet;
+}
 
 void install_backend_log_filter() {
   static std::once_flag once;

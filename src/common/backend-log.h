@@ -6,4 +6,8 @@ namespace edgevln {
 
 void install_backend_log_filter();
 
+// While set, errors that ggml and llama.cpp log from this thread are dropped: a computation
+// interrupted on request reports its abort as an error.
+void quiet_backend_errors(bool quiet);
+
 }  // namespace edgevln

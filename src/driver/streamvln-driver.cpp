@@ -5,8 +5,10 @@
 // frames are encoded once and their embeddings cached, the system+instruction prefix survives
 // window resets, and the previous chunk is drafted after the prompt and verified in the same
 // forward pass (greedy speculative decoding: rejected positions leave the cache). The pipelined
-// one is the fast one with a worker thread that encodes memory frames and, on a second LLM
-// sequence, prefills the next window's prefix while the open window goes on (WindowPrefix). Batches
+// one keeps the faithful strategy's cache bit for bit, and does the work that costs it on a
+// worker thread while the robot moves: memory frames are encoded as they arrive, the next
+// window's prefix is prefilled on a second LLM sequence (WindowPrefix), and an answer taken
+// from a verified draft is decoded again token by token. Batches
 // differ between the strategies and llama.cpp's kernels are not batch-invariant, so a close
 // decision of the fast or pipelined strategy is redone the faithful way (FaithfulReplay).
 #include <edgevln/edgevln.h>
@@ -59,7 +61,10 @@ class StreamVlnDriver final : public Driver {
 
  private:
   bool fast() const { return options_.strategy != DriverOptions::Strategy::Faithful; }
+  bool pipelined() const { return options_.strategy == DriverOptions::Strategy::Pipelined; }
   bool guarded() const { return fast() && options_.redo_margin > 0; }
+  // The fast strategy logs the window's turns to rebuild them for a redo.
+  bool replays() const { return guarded() && !pipelined(); }
   void call_model(int step, StepResult& result);
   // The frame's embedding, encoded now unless cached; `tower_mean` receives the tower mean
   // when the frame is encoded (always, for a call's own frame).
@@ -78,13 +83,25 @@ class StreamVlnDriver final : public Driver {
   // is drafted and verified in the same pass, otherwise token by token as StreamVLN does.
   std::vector<int32_t> decode_answer(std::vector<Segment> segments, StepResult& result,
                                      bool draft_chunk, DecisionTrace* trace);
-  void redo_faithfully(StepResult& result, std::vector<int32_t>& answer,
-                       const DecisionTrace& first_trace);
+  // Greedy decoding from the logits `logits_for(k)` that verify draft[k] (null for a token the
+  // decoder forces): drafted tokens, already in the cache, are accepted while the choice agrees,
+  // then the answer goes on token by token.
+  std::vector<int32_t> decode_greedy(const std::function<const float*(size_t)>& logits_for,
+                                     const std::vector<int32_t>& draft, StepResult& result,
+                                     DecisionTrace* trace);
+  void redo_close_decision(StepResult& result, std::vector<int32_t>& answer,
+                           const DecisionTrace& first_trace);
+  // Pipelined: decodes the last answer again token by token, as the faithful strategy decoded
+  // it; false when `yield` or an interrupt stopped it first.
+  bool redecode_answer(const std::function<bool()>& yield);
   bool rank_decision(StepResult& result);
-  std::string next_phrase();
+  // The image phrase of the next call, drawn from `state`.
+  std::string phrase_at(uint64_t& state) const;
   // Pipelined: background jobs, the next window's prefix and the jobs that extend it.
   void post_background_job(std::function<void()> job);
-  void begin_next_prefix(int window_start);
+  // The prefix of the window opening at `window_start`, whose first call draws `phrase`.
+  void begin_next_prefix(int window_start, const std::string& phrase);
+  std::vector<int32_t> window_opening_tokens(int window_start, const std::string& phrase) const;
   WindowPrefix::RunRows run_rows(StepResult& tally);
   void plan_background();
 
@@ -117,7 +134,13 @@ class StreamVlnDriver final : public Driver {
   // Pipelined: the next window's prefix, on the other sequence. Jobs extend it; the driver's
   // thread begins it and uses it only while the worker is paused.
   WindowPrefix next_prefix_;
-  std::atomic<bool> prefix_job_queued_{false};
+  // Pipelined: the last answer, to be decoded again from `answer_start_` (-1: nothing to do).
+  int answer_start_ = -1;
+  std::vector<int32_t> answer_tokens_;
+  size_t answer_redone_ = 0;
+  int prompt_end_ = 0;             // where the last call's prompt ended
+  std::vector<float> prompt_row_;  // ... and the logits of its last position
+  std::atomic<bool> catch_up_queued_{false};
   std::atomic<uint64_t> episode_{0};
   std::exception_ptr background_error_;  // guarded by frames_mutex_
 
@@ -193,7 +216,7 @@ void StreamVlnDriver::reset(const std::string& instruction) {
   if (worker_) {
     worker_->pause();
     worker_->drop_queued();
-    prefix_job_queued_ = false;
+    catch_up_queued_ = false;
   }
   instruction_ = instruction;
   step_ = 0;
@@ -211,6 +234,7 @@ void StreamVlnDriver::reset(const std::string& instruction) {
   episode_redo_margin_ = options_.redo_margin;
   ++episode_;
   next_prefix_.clear();
+  answer_start_ = -1;
   if (stop_head_) {
     stop_episode_ = stop_head_->begin_episode();
     trigger_state_ = stop::TriggerState(stop_trigger_);
@@ -219,16 +243,17 @@ void StreamVlnDriver::reset(const std::string& instruction) {
       instruction_feature_ = stop::instruction_embedding(llm_, instruction);
   }
   if (worker_) {
-    begin_next_prefix(0);  // the first window's prefix needs only the instruction
+    uint64_t state = phrase_state_;  // the first call's phrase, not drawn yet
+    begin_next_prefix(0, phrase_at(state));
     plan_background();
     worker_->resume();
   }
 }
 
-std::string StreamVlnDriver::next_phrase() {
+std::string StreamVlnDriver::phrase_at(uint64_t& state) const {
   const auto& phrases = streamvln_image_phrases();
   if (!options_.random_image_phrase) return phrases[0];
-  return phrases[splitmix64(&phrase_state_) % phrases.size()];
+  return phrases[splitmix64(&state) % phrases.size()];
 }
 
 StepResult StreamVlnDriver::step(const Observation& observation) {
@@ -311,14 +336,20 @@ void StreamVlnDriver::post_background_job(std::function<void()> job) {
   });
 }
 
-void StreamVlnDriver::begin_next_prefix(int window_start) {
-  const bool with_memory = window_start > 0;
+void StreamVlnDriver::begin_next_prefix(int window_start, const std::string& phrase) {
   auto steps =
-      with_memory ? memory_steps(window_start, options_.memory_frames) : std::vector<int>{};
+      window_start > 0 ? memory_steps(window_start, options_.memory_frames) : std::vector<int>{};
   auto runs = prune::independent_runs(steps, options_.prune);
-  next_prefix_.begin(1 - window_sequence_,
-                     llm_.tokenize(window_opening_text(instruction_, with_memory)),
+  next_prefix_.begin(1 - window_sequence_, window_opening_tokens(window_start, phrase),
                      std::move(steps), std::move(runs));
+}
+
+// The first segment of a window's first turn: the opening text, which the first window's turn
+// continues with the image phrase.
+std::vector<int32_t> StreamVlnDriver::window_opening_tokens(int window_start,
+                                                            const std::string& phrase) const {
+  if (window_start > 0) return llm_.tokenize(window_opening_text(instruction_, true));
+  return llm_.tokenize(window_first_turn(instruction_, false, {}, {}, false, phrase)[0].text);
 }
 
 WindowPrefix::RunRows StreamVlnDriver::run_rows(StepResult& tally) {
@@ -330,19 +361,45 @@ WindowPrefix::RunRows StreamVlnDriver::run_rows(StepResult& tally) {
   };
 }
 
-// One job at a time extends the next window's prefix with what has become final; it stops at
-// a piece's end when a call (or a pause from outside) wants the models.
+// One job at a time catches up: the last answer decoded again (the next call needs it), then
+// the next window's prefix extended with what has become final. It stops between forward passes,
+// or interrupts one, when a call (or a pause from outside) wants the models.
 void StreamVlnDriver::plan_background() {
-  if (next_prefix_.empty() || prefix_job_queued_.exchange(true)) return;
+  if (catch_up_queued_.exchange(true)) return;
   const int arrived_before = step_;
   const uint64_t episode = episode_;
   post_background_job([this, arrived_before, episode] {
-    prefix_job_queued_ = false;
+    catch_up_queued_ = false;
     if (episode_ != episode) return;
-    StepResult tally;
-    next_prefix_.extend(llm_, arrived_before, run_rows(tally),
-                        [this] { return worker_->pause_requested(); });
+    const auto yield = [this] { return worker_->pause_requested(); };
+    llm_.set_interrupt(yield);
+    try {
+      StepResult tally;
+      if (redecode_answer(yield) && !yield() && !next_prefix_.empty())
+        next_prefix_.extend(llm_, arrived_before, run_rows(tally), yield);
+    } catch (...) {
+      llm_.set_interrupt({});
+      throw;
+    }
+    llm_.set_interrupt({});
   });
+}
+
+bool StreamVlnDriver::redecode_answer(const std::function<bool()>& yield) {
+  if (answer_start_ < 0) return true;
+  llm_.use_sequence(window_sequence_);
+  try {
+    if (answer_redone_ == 0) llm_.truncate(answer_start_);
+    while (answer_redone_ < answer_tokens_.size()) {
+      llm_.append_tokens({answer_tokens_[answer_redone_]});
+      ++answer_redone_;
+      if (answer_redone_ < answer_tokens_.size() && yield()) return false;
+    }
+  } catch (const Interrupted&) {  // the token's pass left the cache as it was
+    return false;
+  }
+  answer_start_ = -1;
+  return true;
 }
 
 std::vector<float> StreamVlnDriver::embedding_of(int step, StepResult& result,
@@ -413,7 +470,7 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
   result.generated = true;
   const bool tap = !llm_.tap_layers().empty();
   std::vector<float>* tower_mean = wants_vision_ ? &result.vision_feature : nullptr;
-  const std::string phrase = next_phrase();
+  const std::string phrase = phrase_at(phrase_state_);
   std::vector<Segment> segments;
   llm_.use_sequence(window_sequence_);
   if (!window_open_) {
@@ -422,14 +479,14 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     std::vector<std::vector<float>> memory;
     int prefix_positions = 0;
     double prefix_ms = 0;
-    if (worker_) {
+    if (pipelined()) {
       // What the worker has not appended of this window's prefix is appended now, in the
-      // same pieces; a window that opened later than foreseen may need other memory frames.
+      // same passes; a window that opened later than foreseen may need other memory frames.
+      answer_start_ = -1;  // the last window's cache is dropped with its answer
       const auto steps =
           with_memory ? memory_steps(step, options_.memory_frames) : std::vector<int>{};
-      if (!next_prefix_.is_for(llm_.tokenize(window_opening_text(instruction_, with_memory)),
-                               steps))
-        begin_next_prefix(step);
+      if (!next_prefix_.is_for(window_opening_tokens(step, phrase), steps))
+        begin_next_prefix(step, phrase);
       const auto prefix_start = Clock::now();
       const double before = result.timings.vision_ms + result.timings.prune_ms;
       prefix_positions =
@@ -444,27 +501,17 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     }
     segments = window_first_turn(instruction_, with_memory, memory,
                                  embedding_of(step, result, tower_mean), tap, phrase);
-    if (guarded()) {
+    if (replays()) {
       replay_.clear();
       replay_.add_turn(segments);
     }
     window_faithful_ = false;
-    if (worker_) {
-      // The opening text and the memory block are in the window's sequence: with memory they
-      // are the first two segments, else the first segment begins with the opening text.
-      if (with_memory) {
-        segments.erase(segments.begin(), segments.begin() + (segments[1].is_text() ? 1 : 2));
-      } else {
-        const auto tokens = llm_.tokenize(segments[0].text);
-        const auto& held = next_prefix_.opening();
-        size_t common = 0;
-        while (common < tokens.size() && common < held.size() && tokens[common] == held[common])
-          ++common;
-        if (common < held.size()) llm_.truncate(static_cast<int>(common));
-        segments[0] = Segment::from_tokens(std::vector<int32_t>(
-            tokens.begin() + static_cast<std::ptrdiff_t>(common), tokens.end()));
-      }
-      begin_next_prefix((step / options_.window_steps + 1) * options_.window_steps);
+    if (pipelined()) {
+      // The window's sequence holds the opening text (the first segment) and the memory block
+      // (the second, when there is one).
+      const bool memory_block = with_memory && !segments[1].is_text();
+      segments.erase(segments.begin(), segments.begin() + (memory_block ? 2 : 1));
+      begin_next_prefix((step / options_.window_steps + 1) * options_.window_steps, phrase);
     } else if (fast()) {
       // Keep the longest cached prefix of the first text segment; it is the same tokens at
       // the same positions, so reusing it changes nothing but the time.
@@ -477,8 +524,9 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     result.prefill_tokens = prefix_positions;
     result.timings.prefill_ms = prefix_ms;
   } else {
+    if (pipelined()) redecode_answer([] { return false; });
     segments = later_turn(embedding_of(step, result, tower_mean), tap, phrase);
-    if (guarded()) replay_.add_turn(segments);
+    if (replays()) replay_.add_turn(segments);
     if (pending_stop_ >= 0)
       segments.insert(segments.begin(), Segment::from_tokens({pending_stop_}));
   }
@@ -489,10 +537,22 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
   if (window_faithful_) {
     result.redone = true;
   } else if (may_redo && result.decision_margin < episode_redo_margin_) {
-    redo_faithfully(result, tokens, trace);
-    window_faithful_ = true;
+    redo_close_decision(result, tokens, trace);
+    window_faithful_ = !pipelined();
   }
-  if (guarded()) replay_.set_answer(tokens);
+  if (replays()) replay_.set_answer(tokens);
+  if (pipelined() && !result.redone) {
+    // Its drafted tokens were computed in one pass: the worker decodes them again one by one,
+    // and a final stop token enters the cache with the next turn, as in the faithful loop.
+    answer_start_ = prompt_end_;
+    answer_tokens_ = tokens;
+    answer_redone_ = 0;
+    pending_stop_ = -1;
+    if (!answer_tokens_.empty() && decoder_.is_stop(answer_tokens_.back())) {
+      pending_stop_ = answer_tokens_.back();
+      answer_tokens_.pop_back();
+    }
+  }
   result.text = llm_.detokenize(tokens);
   result.chunk = parse_actions(result.text);
   last_chunk_ = result.chunk;
@@ -506,17 +566,27 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
   }
 }
 
-void StreamVlnDriver::redo_faithfully(StepResult& result, std::vector<int32_t>& answer,
-                                      const DecisionTrace& first_trace) {
+void StreamVlnDriver::redo_close_decision(StepResult& result, std::vector<int32_t>& answer,
+                                          const DecisionTrace& first_trace) {
   const auto start = Clock::now();
   StepResult redo;
   DecisionTrace trace(decoder_.choosable_tokens());
-  answer = decode_answer(replay_.rebuild(llm_, decoder_.stop_tokens()), redo, false, &trace);
+  if (pipelined()) {
+    // The prompt is in the cache as the faithful strategy computes it: only the answer is
+    // decoded again, token by token from the prompt's own logits.
+    llm_.truncate(prompt_end_);
+    decoder_.begin();
+    answer = decode_greedy(
+        [this](size_t k) -> const float* { return k == 0 ? prompt_row_.data() : nullptr; }, {},
+        redo, &trace);
+  } else {
+    answer = decode_answer(replay_.rebuild(llm_, decoder_.stop_tokens()), redo, false, &trace);
+    result.features = std::move(redo.features);
+  }
   episode_redo_margin_ = std::max(episode_redo_margin_,
                                   kRedoMarginPerDifference * trace.largest_difference(first_trace));
   result.redone = true;
   result.decision_margin = redo.decision_margin;
-  result.features = std::move(redo.features);
   result.timings.redo_ms = ms_since(start);
 }
 
@@ -547,24 +617,20 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
     draft.push_back(decoder_.end_token());
     segments.push_back(Segment::from_tokens(draft));
   }
-  // Row r of the kept logits verifies draft[forced + r]; the header tokens the decoder forces
-  // need none, and nothing needs the row after the last drafted token.
+  // Row r of the kept logits verifies draft[first_row + r]; the header tokens the decoder forces
+  // need none, nothing needs the row after the last drafted token, and the pipelined strategy
+  // keeps the prompt's own last row (which verifies draft[0]) for a redo.
   const size_t forced = draft.empty() ? 0 : decoder_.forced_header_tokens();
+  const size_t first_row = pipelined() ? 0 : forced;
   const LogitRows rows =
-      draft.empty() ? LogitRows{} : LogitRows{static_cast<int>(draft.size() - forced), 1};
-  auto logits_for = [&](size_t k) {
-    return k < forced ? nullptr : llm_.logit_row(static_cast<int>(k - forced));
-  };
-  float& margin = result.decision_margin;
-  auto choose = [&](const float* logits) {
-    const int32_t token = decoder_.select(logits, &margin);
-    if (trace && logits) trace->record(logits, llm_.vocab_size(), token);
-    return token;
-  };
+      draft.empty() ? LogitRows{} : LogitRows{static_cast<int>(draft.size() - first_row), 1};
   const auto prefill = llm_.append(segments, rows);
   result.prefill_tokens += prefill.tokens - static_cast<int>(draft.size());
   result.timings.prefill_ms += prefill.ms;
   result.timings.tap_ms += prefill.tap_ms;
+  prompt_end_ = llm_.position() - static_cast<int>(draft.size());
+  if (pipelined() && !draft.empty())
+    prompt_row_.assign(llm_.logit_row(0), llm_.logit_row(0) + llm_.vocab_size());
   if (prefill.tapped_rows > 0) {
     const size_t dim = static_cast<size_t>(llm_.embedding_dim());
     for (const std::vector<float>& tapped : prefill.tapped) {
@@ -575,7 +641,22 @@ std::vector<int32_t> StreamVlnDriver::decode_answer(std::vector<Segment> segment
       result.features.push_back(std::move(mean));
     }
   }
+  return decode_greedy(
+      [&](size_t k) {
+        return k < forced ? nullptr : llm_.logit_row(static_cast<int>(k - first_row));
+      },
+      draft, result, trace);
+}
 
+std::vector<int32_t> StreamVlnDriver::decode_greedy(
+    const std::function<const float*(size_t)>& logits_for, const std::vector<int32_t>& draft,
+    StepResult& result, DecisionTrace* trace) {
+  float& margin = result.decision_margin;
+  auto choose = [&](const float* logits) {
+    const int32_t token = decoder_.select(logits, &margin);
+    if (trace && logits) trace->record(logits, llm_.vocab_size(), token);
+    return token;
+  };
   const auto decode_start = Clock::now();
   std::vector<int32_t> answer;
   int32_t next = choose(logits_for(0));

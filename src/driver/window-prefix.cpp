@@ -16,7 +16,7 @@ void WindowPrefix::begin(int sequence, std::vector<int32_t> opening, std::vector
 }
 
 bool WindowPrefix::complete() const {
-  return !empty() && opening_done_ == opening_.size() && runs_pruned_ == run_ends_.size() &&
+  return !empty() && opening_done_ && runs_pruned_ == run_ends_.size() &&
          row_floats_done_ == rows_.size();
 }
 
@@ -24,49 +24,49 @@ int WindowPrefix::extend(LanguageModel& llm, int arrived_before, const RunRows& 
                          const std::function<bool()>& yield) {
   if (empty()) throw Error("driver: no window prefix to extend");
   llm.use_sequence(sequence_);
-  if (!emptied_) {
-    llm.truncate(0);
-    emptied_ = true;
-  }
   int appended = 0;
-  while (opening_done_ < opening_.size()) {
-    const size_t n = std::min(opening_.size() - opening_done_, size_t{kPiecePositions});
-    const auto begin = opening_.begin() + static_cast<std::ptrdiff_t>(opening_done_);
-    llm.append({Segment::from_tokens(
-        std::vector<int32_t>(begin, begin + static_cast<std::ptrdiff_t>(n)))});
-    opening_done_ += n;
-    appended += static_cast<int>(n);
-    if (yield()) return appended;
-  }
-  const size_t dim = static_cast<size_t>(llm.embedding_dim());
-  // rows_ ends where the run being appended ends: a run is pruned once the one before is in.
-  while (true) {
-    if (row_floats_done_ == rows_.size()) {
-      if (runs_pruned_ == run_ends_.size()) break;
-      const size_t first = runs_pruned_ == 0 ? 0 : run_ends_[runs_pruned_ - 1];
-      const size_t last = run_ends_[runs_pruned_];
-      if (steps_[last - 1] >= arrived_before) break;  // its last frame is still to come
-      PruneStats stats;
-      const auto rows =
-          rows_of(std::vector<int>(steps_.begin() + static_cast<std::ptrdiff_t>(first),
-                                   steps_.begin() + static_cast<std::ptrdiff_t>(last)),
-                  stats);
-      if (rows.size() % dim != 0)
-        throw Error("driver: a run of memory frames gave " + std::to_string(rows.size()) +
-                    " floats, not rows of " + std::to_string(dim));
-      rows_.insert(rows_.end(), rows.begin(), rows.end());
-      prune::add_stats(prune_, stats);
-      ++runs_pruned_;
-      if (yield()) return appended;
-      continue;
+  try {
+    if (!emptied_) {
+      llm.truncate(0);
+      emptied_ = true;
     }
-    const size_t n = std::min(rows_.size() - row_floats_done_, kPiecePositions * dim);
-    const auto begin = rows_.begin() + static_cast<std::ptrdiff_t>(row_floats_done_);
-    llm.append({Segment::from_embeddings(
-        std::vector<float>(begin, begin + static_cast<std::ptrdiff_t>(n)))});
-    row_floats_done_ += n;
-    appended += static_cast<int>(n / dim);
-    if (yield()) return appended;
+    if (!opening_done_) {
+      appended += llm.append({Segment::from_tokens(opening_)}).tokens;
+      opening_done_ = true;
+      if (yield()) return appended;
+    }
+    const size_t dim = static_cast<size_t>(llm.embedding_dim());
+    const size_t pass = static_cast<size_t>(llm.batch_size()) * dim;
+    while (true) {
+      const bool all_pruned = runs_pruned_ == run_ends_.size();
+      const size_t final_floats = rows_.size() - row_floats_done_;
+      if (final_floats >= pass || (all_pruned && final_floats > 0)) {
+        const size_t n = std::min(final_floats, pass);
+        const auto begin = rows_.begin() + static_cast<std::ptrdiff_t>(row_floats_done_);
+        appended += llm.append({Segment::from_embeddings(std::vector<float>(
+                                   begin, begin + static_cast<std::ptrdiff_t>(n)))})
+                        .tokens;
+        row_floats_done_ += n;
+      } else {
+        if (all_pruned) break;
+        const size_t first = runs_pruned_ == 0 ? 0 : run_ends_[runs_pruned_ - 1];
+        const size_t last = run_ends_[runs_pruned_];
+        if (steps_[last - 1] >= arrived_before) break;  // its last frame is still to come
+        PruneStats stats;
+        const auto rows =
+            rows_of(std::vector<int>(steps_.begin() + static_cast<std::ptrdiff_t>(first),
+                                     steps_.begin() + static_cast<std::ptrdiff_t>(last)),
+                    stats);
+        if (rows.size() % dim != 0)
+          throw Error("driver: a run of memory frames gave " + std::to_string(rows.size()) +
+                      " floats, not rows of " + std::to_string(dim));
+        rows_.insert(rows_.end(), rows.begin(), rows.end());
+        prune::add_stats(prune_, stats);
+        ++runs_pruned_;
+      }
+      if (yield()) return appended;
+    }
+  } catch (const Interrupted&) {  // the pass left the sequence as it was: it goes again later
   }
   return appended;
 }

@@ -1,11 +1,13 @@
 // The next window's prefix — its opening text, then its memory frames' pruned rows — built on
 // an LLM sequence of its own while the open window goes on (the pipelined strategy).
 //
-// It is appended in pieces whose bounds depend only on the prompt (kPiecePositions positions,
-// never across the text or a run of memory frames), so the sequence holds the same values
-// whoever appends a piece, the worker or the call, and whenever. Memory frames become final
-// run by run (prune::independent_runs): a run is pruned and appended once its last frame has
-// arrived, after the runs before it.
+// It is decoded in exactly the forward passes the faithful strategy decodes it in: the opening
+// text as one segment, the memory block in runs of LanguageModel::batch_size() rows from its
+// start. So the sequence holds the faithful strategy's values, bit for bit, whoever appended a
+// pass (the worker or the call) and whenever. Memory frames become final run by run
+// (prune::independent_runs): a run is pruned once its last frame has arrived, and a pass is
+// appended once all its rows are final. An interrupted pass (LanguageModel::set_interrupt) is
+// appended again later.
 #pragma once
 
 #include <edgevln/edgevln.h>
@@ -17,7 +19,6 @@ namespace edgevln::driver {
 
 class WindowPrefix {
  public:
-  static constexpr int kPiecePositions = 64;
   // The pruned rows (rows x embedding_dim) of one run of memory frames, and what pruning did.
   using RunRows = std::function<std::vector<float>(const std::vector<int>& steps, PruneStats&)>;
 
@@ -32,9 +33,9 @@ class WindowPrefix {
     return !empty() && opening == opening_ && memory_steps == steps_;
   }
 
-  // Appends, piece by piece, what is final once every frame before step `arrived_before` has
-  // arrived; returns after any piece for which `yield` says so. Returns the positions appended.
-  // Leaves `llm` on this prefix's sequence.
+  // Appends, pass by pass, what is final once every frame before step `arrived_before` has
+  // arrived; returns after a pass (or a run's pruning) for which `yield` says so, or when a pass
+  // is interrupted. Returns the positions appended. Leaves `llm` on this prefix's sequence.
   int extend(LanguageModel& llm, int arrived_before, const RunRows& rows_of,
              const std::function<bool()>& yield);
   bool complete() const;
@@ -49,7 +50,7 @@ class WindowPrefix {
   int sequence_ = -1;
   bool emptied_ = false;
   std::vector<int32_t> opening_;
-  size_t opening_done_ = 0;
+  bool opening_done_ = false;
   std::vector<int> steps_;
   std::vector<size_t> run_ends_;
   size_t runs_pruned_ = 0;  // runs whose rows are in rows_

@@ -93,6 +93,7 @@ class LlamaLanguageModel final : public LanguageModel {
   std::vector<int32_t> tokenize(const std::string& text) const override;
   std::vector<float> embed_tokens(const std::vector<int32_t>& tokens) const override;
   std::string detokenize(const std::vector<int32_t>& tokens) const override;
+  int batch_size() const override { return n_batch_; }
   int sequence_count() const override { return static_cast<int>(positions_.size()); }
   void use_sequence(int sequence) override;
   int sequence() const override { return sequence_; }
@@ -107,6 +108,9 @@ class LlamaLanguageModel final : public LanguageModel {
   const float* logit_row(int index) const override;
   int vocab_size() const override { return static_cast<int>(n_vocab_); }
   void restrict_logits(const std::vector<int32_t>& tokens) override;
+  void set_interrupt(std::function<bool()> interrupted) override {
+    interrupted_ = std::move(interrupted);
+  }
   std::vector<uint8_t> save_context() const override;
   void restore_context(const std::vector<uint8_t>& state) override;
 
@@ -133,6 +137,7 @@ class LlamaLanguageModel final : public LanguageModel {
   int n_embd_ = 0, n_layer_ = 0, n_ctx_ = 0, n_batch_ = 0;
   std::vector<int> positions_;  // per sequence
   int sequence_ = 0;
+  std::function<bool()> interrupted_;  // llama.cpp's abort callback asks it
   size_t n_vocab_ = 0;
   std::vector<int> tap_layers_;
   // embed_tokens' reader, opened on first use
@@ -236,6 +241,16 @@ LlamaLanguageModel::LlamaLanguageModel(const std::string& path, const Options& o
     throw Error(path + ": llama.cpp could not create a context of " + std::to_string(n_ctx_) +
                 " tokens");
   }
+  llama_set_abort_callback(
+      ctx_,
+      [](void* self) {
+        // Asked on the thread that called llama_decode (ggml's thread 0), which logs the abort.
+        const auto& interrupted = static_cast<LlamaLanguageModel*>(self)->interrupted_;
+        const bool stop = interrupted && interrupted();
+        if (stop) quiet_backend_errors(true);
+        return stop;
+      },
+      this);
 }
 
 LlamaLanguageModel::~LlamaLanguageModel() {
@@ -409,9 +424,12 @@ void LlamaLanguageModel::decode_chunk(const int32_t* tokens, const float* embedd
   head_input_.clear();
   head_input_.reserve(static_cast<size_t>(kept) * static_cast<size_t>(n_embd_));
   const int status = llama_decode(ctx_, batch);
+  quiet_backend_errors(false);
   tap_.rows.clear();
   tap_.head_input = nullptr;
   llama_batch_free(batch);
+  // llama.cpp has removed an aborted batch's positions: the sequence is as it was.
+  if (status == 2) throw Interrupted("language model: interrupted");
   if (status != 0)
     throw Error("language model: llama_decode failed with status " + std::to_string(status));
   cursor() += count;

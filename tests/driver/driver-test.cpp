@@ -188,8 +188,9 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
   EXPECT_GT(pruned, 0) << "the sequence re-sees surfaces: pruning must remove some tokens";
   EXPECT_LT(fast_decode, faithful_decode);
 
-  // The pipelined strategy: the same actions, and the window starts find their prefix
-  // (instruction and memory frames) prefilled, so the call appends only the turn.
+  // The pipelined strategy: the same actions, the faithful strategy's cache (so the same tapped
+  // features to the bit), and the window starts find their prefix (instruction and memory
+  // frames) prefilled, so the call appends only the turn.
   options.strategy = DriverOptions::Strategy::Pipelined;
   auto pipelined = Driver::create(*models.vision, *models.llm, options);
   const auto overlapped = drive(*pipelined, 100, std::chrono::milliseconds(300));
@@ -197,6 +198,7 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
   for (size_t t = 0; t < expected.size(); ++t) {
     ASSERT_EQ(overlapped[t].action, expected[t].action) << "step " << t;
     EXPECT_EQ(overlapped[t].text, expected[t].text) << "step " << t;
+    EXPECT_EQ(overlapped[t].features, expected[t].features) << "step " << t;
     if (!expected[t].window_start) continue;
     EXPECT_EQ(overlapped[t].prune.tokens_kept, expected[t].prune.tokens_kept) << "step " << t;
     prefilled_ahead += overlapped[t].prefill_tokens < actual[t].prefill_tokens;
@@ -333,10 +335,11 @@ TEST(Driver, DeterministicAndRejectsBadObservations) {
   EXPECT_THROW(driver->step(broken), Error);
 }
 
-// A redo rebuilds the window's cache the way the faithful strategy builds it, and the window
-// then stays faithful, so with every window's first call redone the fast and pipelined
-// strategies compute exactly the faithful logits: the same margins and tapped features to the
-// bit, not only the same actions.
+// A fast redo rebuilds the window's cache the way the faithful strategy builds it, and the
+// window then stays faithful; the pipelined strategy's cache is the faithful one throughout, so
+// a redo decodes only the answer again. With every window's first call redone (every call, for
+// the pipelined strategy) both compute exactly the faithful logits: the same margins and
+// tapped features to the bit, not only the same actions.
 TEST(Driver, RedoneCallsAreBitForBitFaithful) {
   auto models = tiny_models(/*tap_layer=*/3);
   DriverOptions options;
@@ -364,15 +367,16 @@ TEST(Driver, RedoneCallsAreBitForBitFaithful) {
       ASSERT_EQ(actual[t].features.size(), 1u);
       EXPECT_EQ(actual[t].features[0], expected[t].features[0])
           << strategy_name(strategy) << " step " << t;
-      if (expected[t].window_start) {
-        EXPECT_GT(actual[t].timings.redo_ms, 0.0) << "the window's first call is redone";
+      if (expected[t].window_start || strategy == DriverOptions::Strategy::Pipelined) {
+        EXPECT_GT(actual[t].timings.redo_ms, 0.0) << "a redone call, step " << t;
       } else {  // the rest of the window is computed the faithful way directly
         EXPECT_EQ(actual[t].timings.redo_ms, 0.0) << "step " << t;
         EXPECT_EQ(actual[t].decode_steps, expected[t].decode_steps) << "step " << t;
         EXPECT_EQ(actual[t].prefill_tokens, expected[t].prefill_tokens) << "step " << t;
       }
     }
-    EXPECT_GT(driver->memory().redo_log_bytes, 0u);
+    // Only the fast strategy keeps the window's turns to rebuild them.
+    EXPECT_EQ(driver->memory().redo_log_bytes > 0, strategy == DriverOptions::Strategy::Fast);
   }
   options.strategy = DriverOptions::Strategy::Fast;
   options.redo_margin = 0;

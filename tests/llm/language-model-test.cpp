@@ -1,6 +1,7 @@
 #include <edgevln/edgevln.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <limits>
 
@@ -161,11 +162,59 @@ TEST(LanguageModel, SequencesAreIndependentCaches) {
   pair->append_tokens({198});
   EXPECT_EQ(pair->logits(), after_restore);
 
+  // Sequence 1 computes what sequence 0 computes.
+  pair->truncate(0);
+  const auto on_one = pair->append(turn, LogitRows{4, 0});
+  EXPECT_EQ(on_one.tapped, expected.tapped);
+  for (int r = 0; r < 4; ++r)
+    EXPECT_EQ(std::vector<float>(pair->logit_row(r), pair->logit_row(r) + pair->vocab_size()),
+              expected_rows[static_cast<size_t>(r)])
+        << "sequence 1, row " << r;
+
   EXPECT_THROW(pair->use_sequence(2), Error);
   EXPECT_THROW(pair->use_sequence(-1), Error);
   EXPECT_THROW(single->restore_context(saved), Error) << "two sequences into one";
   options.sequences = 0;
   EXPECT_THROW(LanguageModel::load(files.llm_path, options), Error);
+}
+
+// An interrupted append leaves the sequence as it was, even in its second forward pass, and
+// the same append afterwards computes what it computes uninterrupted.
+TEST(LanguageModel, AnInterruptedAppendLeavesTheSequenceAsItWas) {
+  const auto files = test::tiny_backbone();
+  LanguageModel::Options options;
+  options.context = 1024;
+  options.batch = 16;
+  auto llm = LanguageModel::load(files.llm_path, options);
+  EXPECT_EQ(llm->batch_size(), 16);
+  const auto prompt = driver::first_turn("Go to the kitchen.", {}, frame_rows(16, 0.2f), false);
+  llm->append_tokens({198, 198, 198});
+  const int start = llm->position();
+  std::atomic<int> asked{0};
+  llm->set_interrupt([&] { return ++asked < 0; });  // never, but counts the questions
+  llm->append_tokens(std::vector<int32_t>(16, 198));
+  const int per_pass = asked.load();
+  ASSERT_GT(per_pass, 0) << "the graph asks between its operations";
+  llm->truncate(start);
+  llm->append(prompt);
+  const auto expected = llm->logits();
+  const int end = llm->position();
+  ASSERT_GT(end - start, 32) << "the prompt needs three passes";
+
+  llm->truncate(start);
+  asked = 0;
+  llm->set_interrupt([&] { return ++asked > per_pass + per_pass / 2; });  // in the second pass
+  EXPECT_THROW(llm->append(prompt), Interrupted);
+  EXPECT_EQ(llm->position(), start);
+  llm->set_interrupt({});
+  llm->append(prompt);
+  EXPECT_EQ(llm->position(), end);
+  EXPECT_EQ(llm->logits(), expected);
+
+  llm->set_interrupt([] { return true; });
+  EXPECT_THROW(llm->append_tokens({198}), Interrupted);
+  EXPECT_EQ(llm->position(), end);
+  llm->set_interrupt({});
 }
 
 TEST(LanguageModel, TapReturnsTheMarkedRowsFromTheSameForwardPass) {

@@ -38,6 +38,7 @@ class LoggingLanguageModel final : public LanguageModel {
   }
   std::string detokenize(const std::vector<int32_t>& t) const override { return m_->detokenize(t); }
   // One sequence: the log follows sequence 0, the only one the faithful and fast drivers use.
+  int batch_size() const override { return m_->batch_size(); }
   int sequence_count() const override { return 1; }
   void use_sequence(int sequence) override { m_->use_sequence(sequence); }
   int sequence() const override { return m_->sequence(); }
@@ -75,6 +76,9 @@ class LoggingLanguageModel final : public LanguageModel {
   const float* logit_row(int index) const override { return m_->logit_row(index); }
   int vocab_size() const override { return m_->vocab_size(); }
   void restrict_logits(const std::vector<int32_t>& tokens) override { m_->restrict_logits(tokens); }
+  void set_interrupt(std::function<bool()> interrupted) override {
+    m_->set_interrupt(std::move(interrupted));
+  }
   std::vector<uint8_t> save_context() const override { return m_->save_context(); }
   void restore_context(const std::vector<uint8_t>& state) override { m_->restore_context(state); }
 
