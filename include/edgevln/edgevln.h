@@ -155,7 +155,9 @@ class LanguageModel {
  public:
   struct Options {
     int context = 4096;  // KV cache size in tokens
-    int batch = 512;     // tokens per forward pass
+    // Positions per forward pass. 256 keeps every segment of the tiny models within one pass
+    // and lets the pipelined driver interrupt a mid-size window prefix at a finer grain.
+    int batch = 256;
     // HF hidden_states indices to tap (each 1..n_layer-1, distinct); empty = none. A Driver
     // that runs a stop head needs the head's StopHead::tap_layer() among them.
     std::vector<int> tap_layers;
@@ -287,19 +289,21 @@ struct DriverOptions {
   enum class Strategy {
     Faithful,  // StreamVLN's own loop: re-encode memory images, full prefill, token-by-token decode
     Fast,      // cached embeddings, prefix reuse, drafted chunk verified in one batch; same actions
-    // Fast, and what can be done before a model call is done on a thread of the driver's own
-    // while the robot executes its chunk: memory frames are encoded as they arrive, and the
-    // next window's prefix (system prompt, instruction, memory frames) is prefilled on the
-    // LLM's second sequence (LanguageModel::Options::sequences = 2) as its frames become
-    // final. The same turns, tokens and positions; a call waits only for the piece of
-    // background work running (its `timings.wait_ms`).
+        // The faithful strategy's cache, bit for bit, at the fast one's time to action: what can be
+    // done before a model call is done on a thread of the driver's own while the robot
+    // executes its chunk. Memory frames are encoded as they arrive; the next window's prefix
+    // (system prompt, instruction, memory frames) is prefilled on the LLM's second sequence
+    // (LanguageModel::Options::sequences = 2), in the faithful strategy's forward passes, as
+    // its frames become final; an answer taken from a verified draft is decoded again token by
+    // token. A call interrupts background work rather than waiting for it (`timings.wait_ms`).
     Pipelined,
   };
   Strategy strategy = Strategy::Fast;
-  // Fast and pipelined: a call whose decision margin (StepResult::decision_margin) falls below
-  // this bound is redone the way the faithful strategy computes it (its cache rebuilt from the
-  // window's turns, its answer decoded token by token), and the rest of its window is computed
-  // that way, so that rounding cannot make the strategies part. Negative: calibrated when the
+    // Fast and pipelined: a call whose decision margin (StepResult::decision_margin) falls below
+  // this bound is redone the way the faithful strategy computes it, so that rounding cannot
+  // make the strategies part. Fast: its cache is rebuilt from the window's turns and its answer
+  // decoded token by token, and the rest of its window is computed that way. Pipelined: its
+  // cache is the faithful one already, so only the answer is decoded again. Negative: calibrated when the
   // driver is created, from the measured difference between batched and single-row logits on a
   // probe turn (options() then holds the bound); each episode raises it to what its redos
   // measure. 0: never redo.
@@ -342,7 +346,8 @@ DriverOptions trained_driver_options(const std::string& llm_path, DriverOptions 
 // total_ms is the step's wall time: from the frame handed to step() to the action returned,
 // the time to action. The pipelined strategy also reports the background work that ended
 // since the previous step (background_ms, not part of total_ms) and how long a call waited for
-// a running job (wait_ms, part of total_ms); redo_ms is the faithful redo of a close decision.
+// a running job to stop (wait_ms, part of total_ms); redo_ms is the faithful redo of a close
+// decision.
 struct StepTimings {
   double vision_ms = 0, prefill_ms = 0, decode_ms = 0, prune_ms = 0, tap_ms = 0, stop_head_ms = 0,
          total_ms = 0, redo_ms = 0, wait_ms = 0, background_ms = 0;

@@ -10,6 +10,7 @@ BackgroundWorker::~BackgroundWorker() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = true;
+    ++pauses_;  // a running job that asks pause_requested() stops early
     jobs_.clear();
   }
   changed_.notify_all();

@@ -3,8 +3,8 @@
 // The models are not thread-safe, so the driver and the worker take turns: pause() returns once
 // no job runs (the one running is finished, not interrupted) and holds later jobs back until
 // resume(). Jobs still queued at pause() stay queued; a job checks for itself whether it is
-// still wanted when it starts, and a long one checks pause_requested() between its pieces and
-// returns early, so that a pause waits for one piece at most.
+// still wanted when it starts, and a long one asks pause_requested() as it goes and returns
+// early, so that a pause waits little.
 #pragma once
 
 #include <atomic>
@@ -19,7 +19,7 @@ namespace edgevln::driver {
 class BackgroundWorker {
  public:
   BackgroundWorker();
-  ~BackgroundWorker();  // finishes the running job, drops the queued ones
+  ~BackgroundWorker();  // asks the running job to stop and waits for it; drops the queued ones
   BackgroundWorker(const BackgroundWorker&) = delete;
   BackgroundWorker& operator=(const BackgroundWorker&) = delete;
 

@@ -368,10 +368,11 @@ void StreamVlnDriver::plan_background() {
   if (catch_up_queued_.exchange(true)) return;
   const int arrived_before = step_;
   const uint64_t episode = episode_;
-  post_background_job([this, arrived_before, episode] {
+  BackgroundWorker* worker = worker_.get();
+  post_background_job([this, worker, arrived_before, episode] {
     catch_up_queued_ = false;
     if (episode_ != episode) return;
-    const auto yield = [this] { return worker_->pause_requested(); };
+    const auto yield = [worker] { return worker->pause_requested(); };
     llm_.set_interrupt(yield);
     try {
       StepResult tally;

@@ -15,10 +15,7 @@ void WindowPrefix::begin(int sequence, std::vector<int32_t> opening, std::vector
   run_ends_ = std::move(run_ends);
 }
 
-bool WindowPrefix::complete() const {
-  return !empty() && opening_done_ && runs_pruned_ == run_ends_.size() &&
-         row_floats_done_ == rows_.size();
-}
+
 
 int WindowPrefix::extend(LanguageModel& llm, int arrived_before, const RunRows& rows_of,
                          const std::function<bool()>& yield) {

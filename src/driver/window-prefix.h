@@ -38,10 +38,10 @@ class WindowPrefix {
   // is interrupted. Returns the positions appended. Leaves `llm` on this prefix's sequence.
   int extend(LanguageModel& llm, int arrived_before, const RunRows& rows_of,
              const std::function<bool()>& yield);
-  bool complete() const;
+  
 
   int sequence() const { return sequence_; }
-  const std::vector<int32_t>& opening() const { return opening_; }
+  
   // The memory rows appended so far, in order: the window's memory block once complete().
   const std::vector<float>& memory_rows() const { return rows_; }
   const PruneStats& prune() const { return prune_; }
