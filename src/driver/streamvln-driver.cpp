@@ -495,8 +495,7 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
       prefix_ms =
           ms_since(prefix_start) - (result.timings.vision_ms + result.timings.prune_ms - before);
       window_sequence_ = next_prefix_.sequence();
-      memory = {next_prefix_.memory_rows()};
-      result.prune = next_prefix_.prune();
+      result.prune = next_prefix_.prune();  // the memory rows are in the cache: none to build
     } else if (with_memory) {
       memory = memory_blocks(memory_steps(step, options_.memory_frames), result, &result.prune);
     }
@@ -508,10 +507,8 @@ void StreamVlnDriver::call_model(int step, StepResult& result) {
     }
     window_faithful_ = false;
     if (pipelined()) {
-      // The window's sequence holds the opening text (the first segment) and the memory block
-      // (the second, when there is one).
-      const bool memory_block = with_memory && !segments[1].is_text();
-      segments.erase(segments.begin(), segments.begin() + (memory_block ? 2 : 1));
+      // The window's sequence holds the opening text (the first segment) and the memory rows.
+      segments.erase(segments.begin());
       begin_next_prefix((step / options_.window_steps + 1) * options_.window_steps, phrase);
     } else if (fast()) {
       // Keep the longest cached prefix of the first text segment; it is the same tokens at

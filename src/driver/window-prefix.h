@@ -42,8 +42,6 @@ class WindowPrefix {
 
   int sequence() const { return sequence_; }
   
-  // The memory rows appended so far, in order: the window's memory block once complete().
-  const std::vector<float>& memory_rows() const { return rows_; }
   const PruneStats& prune() const { return prune_; }
 
  private:

@@ -209,11 +209,12 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
   EXPECT_GE(seen.size(), 2u) << "the constrained tiny model should produce varied actions";
 }
 
-// The next window's prefix goes in pieces with fixed bounds on a sequence of its own, so how
-// much of it the worker appended before the call, and when, changes no value: with the guard
-// off, a run where the worker has no time and runs where it has plenty (a window's last chunk
-// or every step) give the same margins and tapped features to the bit. Chunks of 1..4 leave
-// memory frames that are no call's, and a drifted window start re-plans its memory.
+// The next window's prefix goes in the faithful strategy's forward passes on a sequence of its
+// own, and a call interrupts background work and does the rest itself, so how much the worker
+// did before the call, and when, changes no value: with the guard off, a run where the worker
+// has no time and runs where it has plenty (a window's last chunk or every step) give the same
+// margins and tapped features to the bit. Chunks of 1..4 leave memory frames that are no
+// call's, encoded in the background.
 TEST(Driver, PipelinedValuesDoNotDependOnTiming) {
   auto models = tiny_models(/*tap_layer=*/3);
   DriverOptions options;
