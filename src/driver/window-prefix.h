@@ -38,10 +38,9 @@ class WindowPrefix {
   // is interrupted. Returns the positions appended. Leaves `llm` on this prefix's sequence.
   int extend(LanguageModel& llm, int arrived_before, const RunRows& rows_of,
              const std::function<bool()>& yield);
-  
 
   int sequence() const { return sequence_; }
-  
+
   const PruneStats& prune() const { return prune_; }
 
  private:
