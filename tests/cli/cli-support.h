@@ -67,6 +67,7 @@ inline void kill_when(std::vector<std::string> args, const std::function<bool()>
 struct KilledRun {
   bool killed = false;  // SIGKILL found it running
   int status = -1;      // its exit status when it ended by itself first
+  double ran_s = 0;     // from its start until it ended or was killed
 };
 
 // Starts the executable with `args`, its stdout and stderr appended to `log`, and kills it with
@@ -86,18 +87,24 @@ inline KilledRun kill_after(std::vector<std::string> args, double delay_s, const
   posix_spawn_file_actions_destroy(&files);
   EXPECT_EQ(spawned, 0) << EDGEVLN_CLI;
   if (spawned != 0) return result;
-  const auto deadline = std::chrono::steady_clock::now() +
-                        std::chrono::microseconds(static_cast<int64_t>(delay_s * 1e6));
+  const auto started = std::chrono::steady_clock::now();
+  const auto deadline =
+      started + std::chrono::microseconds(static_cast<int64_t>(delay_s * 1e6));
+  const auto ran_s = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  };
   int status = 0;
   while (std::chrono::steady_clock::now() < deadline) {
     if (waitpid(pid, &status, WNOHANG) == pid) {
       result.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      result.ran_s = ran_s();
       return result;
     }
     std::this_thread::sleep_for(std::chrono::microseconds(500));
   }
   kill(pid, SIGKILL);
   waitpid(pid, &status, 0);
+  result.ran_s = ran_s();
   result.killed = WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
   if (!result.killed)
     result.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

@@ -200,6 +200,7 @@ struct FaultFigures {
   int trials = 0;
   int kills = 0;           // SIGKILLs that found the command running
   int ended_first = 0;     // runs that ended by themselves before their kill was due
+  double run_s = 0;        // the run time the last delays were drawn within
   int temporaries = 0;     // writers' temporary files seen after kills
   int at_start = 0;        // kills that found no unit of work done
   int mid_run = 0;         // some done
@@ -210,11 +211,17 @@ struct FaultFigures {
 
 // The reference run, then `trials` trials on fresh directories: each starts the command and
 // kills it with SIGKILL after a delay drawn from `seed`'s generator, one to three times (the
-// first delay within the reference's run time, the later ones within half of it: a resumed
-// run has less left to do), checking the files after each kill, then reruns it to the end and
-// compares with the reference. The file listing must equal the reference's: no temporary left.
+// first delay within the run time, the later ones within half of it: a resumed run has less
+// left to do), checking the files after each kill, then reruns it to the end and compares with
+// the reference. The file listing must equal the reference's: no temporary left.
+//
+// The run time is the reference's until a first run ends before its kill: then the runs are
+// faster than the reference was (it ran while other tests loaded the CPU, or before the page
+// cache held the model), the run time becomes nine tenths of that run's, and the first kill is
+// tried again at the same share of it on a fresh directory, up to kFirstKillTries times.
 inline FaultFigures kill_trials(const std::string& name, const FaultCommand& c, uint32_t seed,
                                 int trials) {
+  constexpr int kFirstKillTries = 3;
   FaultFigures f;
   const auto t0 = std::chrono::steady_clock::now();
   const std::string dir = scratch_dir(std::string(kScratch) + "/" + name);
@@ -226,6 +233,7 @@ inline FaultFigures kill_trials(const std::string& name, const FaultCommand& c, 
   if (r.status != 0) return f;
   const std::set<std::string> reference_files = files_under(reference);
   const int units = c.done(reference);
+  double run_s = f.reference_s;
   std::mt19937 rng(seed);
   std::uniform_int_distribution<int> kills_in_trial(1, 3);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -238,15 +246,22 @@ inline FaultFigures kill_trials(const std::string& name, const FaultCommand& c, 
     const int planned = kills_in_trial(rng);
     std::string delays;
     for (int k = 0; k < planned; ++k) {
-      const double delay = unit(rng) * f.reference_s * (k == 0 ? 1.0 : 0.5);
-      delays += (delays.empty() ? "" : ", ") + std::to_string(delay);
-      const KilledRun killed = kill_after(c.args(out), delay, log);
-      if (!killed.killed) {
+      const double share = unit(rng) * (k == 0 ? 1.0 : 0.5);
+      KilledRun killed;
+      double delay = 0;
+      for (int attempt = 1;; ++attempt) {
+        delay = share * run_s;
+        delays += (delays.empty() ? "" : ", ") + std::to_string(delay);
+        killed = kill_after(c.args(out), delay, log);
+        if (killed.killed) break;
         ++f.ended_first;
         EXPECT_EQ(killed.status, 0)
             << name << " trial " << trial << " ended by itself, see " << log;
-        break;
+        if (k > 0 || attempt == kFirstKillTries || killed.status != 0) break;
+        run_s = std::min(run_s, 0.9 * killed.ran_s);
+        fs::remove_all(out);
       }
+      if (!killed.killed) break;
       ++f.kills;
       f.temporaries += static_cast<int>(temporaries_under(out).size());
       const int done = c.done(out);
@@ -270,12 +285,13 @@ inline FaultFigures kill_trials(const std::string& name, const FaultCommand& c, 
     fs::remove(log);
   }
   f.total_s = seconds_since(t0);
+  f.run_s = run_s;
   std::printf(
       "faults %s: %d trials, %d kills (%d with none of the %d units of work done, %d "
       "mid-run, %d with all done), %d runs ended before their kill, %d temporaries seen "
-      "after kills, reference run %.2f s, all %.1f s\n",
+      "after kills, reference run %.2f s, delays within %.2f s, all %.1f s\n",
       name.c_str(), f.trials, f.kills, f.at_start, units, f.mid_run, f.at_end, f.ended_first,
-      f.temporaries, f.reference_s, f.total_s);
+      f.temporaries, f.reference_s, f.run_s, f.total_s);
   std::fflush(stdout);
   return f;
 }
