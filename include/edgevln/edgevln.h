@@ -104,9 +104,12 @@ class VisionEncoder {
   virtual int tower_width() const = 0;  // the tower's hidden size (SigLIP-so400m: 1152)
   // An RGB image of any size -> tokens_per_frame() x embedding_dim() floats, row-major. With
   // `tower_mean`, also the mean over patches of the tower's feature-layer output (before the
-  // projector): tower_width() floats, from the same graph.
+  // projector): tower_width() floats, from the same graph. With `tower_features`, that output
+  // itself, the projector's input: patches x tower_width() floats, patches row-major over the
+  // patch grid (what a trainer of the projector needs).
   virtual std::vector<float> encode(const Image& image, VisionTiming* timing = nullptr,
-                                    std::vector<float>* tower_mean = nullptr) = 0;
+                                    std::vector<float>* tower_mean = nullptr,
+                                    std::vector<float>* tower_features = nullptr) = 0;
 };
 
 // One piece of an LLM prompt: text (special tokens such as <|im_start|> are parsed) or a

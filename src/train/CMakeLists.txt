@@ -3,6 +3,7 @@ target_sources(edgevln PRIVATE adamw.cpp backbone-trainer.cpp checkpoint.cpp cpu
                                imitation-run.cpp learning-curve.cpp
                                llm-export.cpp llm-weights.cpp reference-model.cpp
                                rollout-recorder.cpp sequence-check.cpp sequence-segments.cpp
-                               training-graph.cpp vision-graph.cpp vision-labels.cpp
+                               projector-graph.cpp training-graph.cpp vision-export.cpp vision-graph.cpp
+                               vision-labels.cpp
                                vision-trainer.cpp vision-whitening.cpp window-collection.cpp
                                window-sequences.cpp)

@@ -14,8 +14,11 @@
 #include "train/checkpoint.h"
 #include "train/cpu-graphs.h"
 #include "train/llm-weights.h"
+#include "train/projector-graph.h"
 #include "train/sequence-check.h"
 #include "train/training-graph.h"
+#include "train/vision-export.h"
+#include "vision/pooling.h"
 
 namespace edgevln::train {
 
@@ -47,6 +50,26 @@ LabelRows label_rows(const TrainingSequence& s, int keyframe_weight) {
   return rows;
 }
 
+// The projector's vision file, checked against the LLM it feeds; null when none trains.
+std::unique_ptr<VisionWeights> projector_weights(const TrainerOptions& o,
+                                                 const std::string& init_gguf,
+                                                 const model::LlmConfig& llm) {
+  if (o.projector_vision.empty()) return nullptr;
+  model::GgufFile file(o.projector_vision);
+  auto weights = std::make_unique<VisionWeights>(file);
+  const std::string mismatch = model::backbone_pair_mismatch(
+      init_gguf, llm.n_embd, o.projector_vision, weights->config().projection_dim);
+  if (!mismatch.empty()) throw Error("trainer: " + mismatch);
+  return weights;
+}
+
+std::vector<ggml_tensor*> trained_tensors(const LlmWeights& llm, const VisionWeights* vision) {
+  std::vector<ggml_tensor*> all = llm.tensors();
+  if (vision)
+    for (ggml_tensor* t : vision->projector()) all.push_back(t);
+  return all;
+}
+
 // -log softmax(row)[column], in double.
 double cross_entropy(const float* row, size_t columns, int column) {
   const double top = *std::max_element(row, row + columns);
@@ -75,18 +98,28 @@ class GgmlBackboneTrainer final : public BackboneTrainer {
   void save_checkpoint(const std::string& path) const override;
   void load_checkpoint(const std::string& path) override;
   void export_gguf(const std::string& path, const ExportOptions& options) const override;
+  void export_vision_gguf(const std::string& path) const override;
 
  private:
   // One forward (and with `backward`, the gradient accumulated into the optimizer state).
   PassResult run(const TrainingSequence& s, const std::string& where, bool backward, int tap_layer,
                  ForwardResult* out);
-  void fill_inputs(const SequenceGraph& g, const TrainingSequence& s, const LabelRows& label);
+  void fill_inputs(const SequenceGraph& g, const TrainingSequence& s, const LabelRows& label,
+                   const float* image_rows);
   void accumulate(const SequenceGraph& g, const TrainingSequence& s);
+  // The projector's pass over the sequence's frames (graph slot 1): its rows in position order.
+  std::vector<float> project(const ProjectorGraph& p, const TrainingSequence& s);
+  // The image rows' gradients (the LLM graph's, at the image positions) back into the projector.
+  void accumulate_projector(const ProjectorGraph& p, const SequenceGraph& g,
+                            const TrainingSequence& s);
+  ggml_tensor* find_trained(const std::string& name) const;
   std::vector<size_t> epoch_order(size_t count) const;
 
   TrainerOptions options_;
   model::GgufFile init_;
   LlmWeights weights_;
+  std::unique_ptr<VisionWeights> projector_;  // null: the image rows are fixed
+  std::vector<float> pooling_;                // the projector's bilinear pooling matrix
   AdamW optimizer_;
   TrainingCounters counters_;
   CpuGraphs cpu_;
@@ -97,8 +130,12 @@ GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
     : options_(options),
       init_(init_gguf),
       weights_(init_),
-      optimizer_(weights_.tensors(), options.optimizer),
-      cpu_(options.threads, 1, init_gguf) {
+      projector_(projector_weights(options, init_gguf, weights_.config())),
+      optimizer_(trained_tensors(weights_, projector_.get()), options.optimizer),
+      cpu_(options.threads, 2, init_gguf) {
+  if (projector_)
+    pooling_ = vision::bilinear_pooling_weights(static_cast<int>(projector_->config().patch_grid()),
+                                                static_cast<int>(projector_->config().pooled_grid));
   const auto n_vocab = static_cast<int64_t>(weights_.config().n_vocab);
   for (size_t i = 0; i < options_.candidates.size(); ++i) {
     const int32_t t = options_.candidates[i];
@@ -118,14 +155,14 @@ GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
 }
 
 void GgmlBackboneTrainer::fill_inputs(const SequenceGraph& g, const TrainingSequence& s,
-                                      const LabelRows& label) {
+                                      const LabelRows& label, const float* image_rows) {
   const auto n = static_cast<int64_t>(s.tokens.size());
   const int64_t e = weights_.config().n_embd;
   const size_t row_bytes = static_cast<size_t>(e) * sizeof(float);
   // Input rows as llama.cpp's build_inp_embd: get_rows of token_embd, or batch.embd rows.
   std::vector<float> rows(static_cast<size_t>(n * e));
   const float* table = f32_data(weights_.token_embd());
-  const float* image = s.image_rows.data();
+  const float* image = image_rows;
   for (int64_t p = 0; p < n; ++p) {
     const int32_t t = s.tokens[static_cast<size_t>(p)];
     const float* src = t == -1 ? image : table + static_cast<int64_t>(t) * e;
@@ -177,9 +214,56 @@ void GgmlBackboneTrainer::accumulate(const SequenceGraph& g, const TrainingSeque
   }
 }
 
+std::vector<float> GgmlBackboneTrainer::project(const ProjectorGraph& p,
+                                                const TrainingSequence& s) {
+  std::vector<float> features;
+  for (const auto& frame : s.frames) features.insert(features.end(), frame->begin(), frame->end());
+  ggml_backend_tensor_set(p.features, features.data(), 0, features.size() * sizeof(float));
+  ggml_backend_tensor_set(p.pooling, pooling_.data(), 0, pooling_.size() * sizeof(float));
+  std::vector<float> zero(static_cast<size_t>(ggml_nelements(p.upstream)), 0.0f);
+  ggml_backend_tensor_set(p.upstream, zero.data(), 0, zero.size() * sizeof(float));
+  if (ggml_graph_get_grad(p.graph, p.loss)) ggml_graph_reset(p.graph);
+  cpu_.compute(p.graph);
+  std::vector<float> pooled(static_cast<size_t>(ggml_nelements(p.pooled)));
+  ggml_backend_tensor_get(p.pooled, pooled.data(), 0, pooled.size() * sizeof(float));
+  const size_t e = weights_.config().n_embd;
+  std::vector<float> rows;
+  rows.reserve(s.image_sources.size() * e);
+  for (int32_t source : s.image_sources) {
+    const float* row = pooled.data() + static_cast<size_t>(source) * e;
+    rows.insert(rows.end(), row, row + e);
+  }
+  return rows;
+}
+
+void GgmlBackboneTrainer::accumulate_projector(const ProjectorGraph& p, const SequenceGraph& g,
+                                               const TrainingSequence& s) {
+  const size_t e = weights_.config().n_embd;
+  const float* input_grad = f32_data(ggml_graph_get_grad(g.graph, g.input_rows));
+  std::vector<float> upstream(static_cast<size_t>(ggml_nelements(p.upstream)), 0.0f);
+  size_t image = 0;
+  for (size_t position = 0; position < s.tokens.size(); ++position) {
+    if (s.tokens[position] != -1) continue;
+    float* into = upstream.data() + static_cast<size_t>(s.image_sources[image++]) * e;
+    const float* grad = input_grad + position * e;
+    for (size_t k = 0; k < e; ++k) into[k] += grad[k];
+  }
+  ggml_backend_tensor_set(p.upstream, upstream.data(), 0, upstream.size() * sizeof(float));
+  ggml_graph_reset(p.graph);
+  cpu_.compute(p.graph);
+  for (ggml_tensor* w : projector_->projector())
+    optimizer_.state_of(w).add_all(f32_data(ggml_graph_get_grad(p.graph, w)));
+}
+
 PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string& where,
                                     bool backward, int tap_layer, ForwardResult* out) {
   check_sequence(s, weights_.config(), options_.candidates, where);
+  if (projector_) {
+    const model::VisionConfig& vc = projector_->config();
+    check_image_sources(s, static_cast<size_t>(vc.patch_grid() * vc.patch_grid() * vc.width),
+                        static_cast<int>(vc.tokens_per_frame()), where);
+  }
+  const bool projected = projector_ && !s.frames.empty();
   const LabelRows label = label_rows(s, options_.keyframe_weight);
   GraphShape shape;
   shape.positions = static_cast<int>(s.tokens.size());
@@ -188,12 +272,20 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
   shape.tap_layer = tap_layer;
   shape.backward = backward;
   SequenceGraph g = build_sequence_graph(weights_, shape);
+  ProjectorGraph p;
   PassResult result;
   try {
+    std::vector<float> image_rows;
+    if (projected) {
+      p = build_projector_graph(*projector_, static_cast<int>(s.frames.size()), backward);
+      cpu_.allocate(1, p.graph,
+                    "the projector graph of " + std::to_string(s.frames.size()) + " frames");
+      image_rows = project(p, s);
+    }
     cpu_.allocate(0, g.graph,
                   "the training graph of " + std::to_string(shape.positions) + " positions");
     if (backward) ggml_graph_reset(g.graph);  // loss gradient 1
-    fill_inputs(g, s, label);
+    fill_inputs(g, s, label, projected ? image_rows.data() : s.image_rows.data());
     cpu_.compute(g.graph);
     const auto columns = static_cast<size_t>(g.logits->ne[0]);
     std::vector<float> all_rows(columns * label.positions.size());
@@ -213,7 +305,9 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
       }
     }
     if (backward) accumulate(g, s);
+    if (backward && projected) accumulate_projector(p, g, s);
     if (out) {
+      out->image_rows = projected ? std::move(image_rows) : s.image_rows;
       out->rows = result.labels;
       out->columns = static_cast<int>(columns);
       out->logits = std::move(logits);
@@ -225,9 +319,11 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
     }
   } catch (...) {
     free_sequence_graph(g);
+    free_projector_graph(p);
     throw;
   }
   free_sequence_graph(g);
+  free_projector_graph(p);
   return result;
 }
 
@@ -328,7 +424,7 @@ std::vector<float> GgmlBackboneTrainer::gradient(const TrainingSequence& sequenc
                                                  const std::vector<int64_t>& indices) {
   if (optimizer_.has_gradient())
     throw Error("trainer: gradient() needs no gradient pending (mid optimizer step)");
-  const ParameterState& state = optimizer_.state_of(weights_.find(tensor));
+  const ParameterState& state = optimizer_.state_of(find_trained(tensor));
   for (int64_t i : indices)
     if (i < 0 || i >= static_cast<int64_t>(state.grad.size()))
       throw Error("trainer: index " + std::to_string(i) + " is outside tensor '" + tensor + "'");
@@ -339,8 +435,13 @@ std::vector<float> GgmlBackboneTrainer::gradient(const TrainingSequence& sequenc
   return values;
 }
 
+ggml_tensor* GgmlBackboneTrainer::find_trained(const std::string& name) const {
+  if (projector_ && name.rfind("mm.", 0) == 0) return projector_->find(name);
+  return weights_.find(name);
+}
+
 float& GgmlBackboneTrainer::weight(const std::string& tensor, int64_t index) {
-  ggml_tensor* t = weights_.find(tensor);
+  ggml_tensor* t = find_trained(tensor);
   if (index < 0 || index >= ggml_nelements(t))
     throw Error("trainer: index " + std::to_string(index) + " is outside tensor '" + tensor + "'");
   return f32_data(t)[index];
@@ -353,6 +454,10 @@ void GgmlBackboneTrainer::save_checkpoint(const std::string& path) const {
 }
 
 void GgmlBackboneTrainer::load_checkpoint(const std::string& path) {
+  if (!projector_ && model::GgufFile(path).find_tensor("mm.0.weight"))
+    throw Error(path +
+                ": checkpoint of a run that trains the projector with the LLM; this "
+                "trainer keeps the image rows fixed (TrainerOptions::projector_vision)");
   const TrainingCounters loaded = train::load_checkpoint(path, optimizer_);
   if (loaded.seed != options_.seed)
     throw Error(path + ": checkpoint of a run with seed " + std::to_string(loaded.seed) +
@@ -363,6 +468,14 @@ void GgmlBackboneTrainer::load_checkpoint(const std::string& path) {
 
 void GgmlBackboneTrainer::export_gguf(const std::string& path, const ExportOptions& options) const {
   export_llm_gguf(init_, weights_, path, options, optimizer_.steps());
+}
+
+void GgmlBackboneTrainer::export_vision_gguf(const std::string& path) const {
+  if (!projector_)
+    throw Error(path + ": this trainer trains no projector (TrainerOptions::projector_vision)");
+  export_vision(options_.projector_vision, *projector_, path,
+                "projector trained with the LLM " + init_.path() + ", optimizer step " +
+                    std::to_string(optimizer_.steps()));
 }
 
 }  // namespace

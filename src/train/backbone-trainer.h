@@ -1,4 +1,5 @@
-// Imitation training of the backbone's Qwen2 LLM (the vision side stays frozen): the forward
+// Imitation training of the backbone's Qwen2 LLM (and, as an option, the vision projector with
+// it; the tower stays frozen): the forward
 // of src/train/training-graph.h on ggml's CPU backend, its ggml backward, AdamW on the host,
 // resumable checkpoints and export to an LLM GGUF that LanguageModel loads.
 //
@@ -32,6 +33,11 @@ struct TrainerOptions {
   // Each keyframe label (TrainingSequence::keyframes) counts this many times in the training
   // loss (keyframe-focused behaviour cloning); 1 = every label alike. Statistics are unweighted.
   int keyframe_weight = 1;
+  // A vision GGUF whose projector trains with the LLM, from the LLM's loss (its tower stays
+  // frozen): each sequence's image rows are then computed from its frames' tower output
+  // (TrainingSequence::frames, image_sources) with the projector as it stands, and the rows'
+  // gradients flow back through the pooling into the projector. Empty: the rows are fixed.
+  std::string projector_vision;
 };
 
 struct EpochStats {
@@ -58,8 +64,9 @@ using TrainProgressFn = std::function<void(const TrainProgress&)>;
 struct ForwardResult {
   int rows = 0, columns = 0;  // label rows x (candidates or vocabulary)
   std::vector<float> logits;
-  float loss = 0;             // the training objective (keyframes weighted)
-  std::vector<float> hidden;  // positions x n_embd: Hugging Face hidden_states[layer]
+  float loss = 0;                 // the training objective (keyframes weighted)
+  std::vector<float> hidden;      // positions x n_embd: Hugging Face hidden_states[layer]
+  std::vector<float> image_rows;  // the rows fed at the image positions, in position order
 };
 
 class BackboneTrainer {
@@ -86,6 +93,7 @@ class BackboneTrainer {
   // gradient checks); needs no gradient pending and leaves none.
   virtual std::vector<float> gradient(const TrainingSequence& sequence, const std::string& tensor,
                                       const std::vector<int64_t>& indices) = 0;
+  // Any trained tensor: the LLM's, and the projector's when it trains.
   virtual float& weight(const std::string& tensor, int64_t index) = 0;
 
   // The learning rate of the steps to come (default: constant). Not saved in checkpoints.
@@ -95,6 +103,9 @@ class BackboneTrainer {
   virtual void save_checkpoint(const std::string& path) const = 0;
   virtual void load_checkpoint(const std::string& path) = 0;
   virtual void export_gguf(const std::string& path, const ExportOptions& options = {}) const = 0;
+  // The projector's vision file with the trained projector (TrainerOptions::projector_vision;
+  // throws when the trainer has none).
+  virtual void export_vision_gguf(const std::string& path) const = 0;
 };
 
 }  // namespace edgevln::train

@@ -15,6 +15,11 @@ ggml_tensor* layer_norm(ggml_context* ctx, ggml_tensor* x, ggml_tensor* w, ggml_
   return ggml_add(ctx, ggml_mul(ctx, ggml_rms_norm(ctx, centred, eps), w), b);
 }
 
+ggml_tensor* permuted(ggml_context* ctx, ggml_tensor* t, int a0, int a1, int a2, int a3) {
+  ggml_tensor* same = ggml_reshape_4d(ctx, t, t->ne[0], t->ne[1], t->ne[2], t->ne[3]);
+  return ggml_cont(ctx, ggml_permute(ctx, same, a0, a1, a2, a3));
+}
+
 ggml_tensor* sigmoid(ggml_context* ctx, ggml_tensor* x) {
   return ggml_exp(ctx, ggml_sub(ctx, x, ggml_softplus(ctx, x)));
 }

@@ -55,8 +55,13 @@ std::vector<TrainingSequence> free_space_sequences(const std::vector<eval::Episo
       Image rgb;
       DepthImage depth;
       scene->renderer.render(state, camera, &rgb, &depth);
-      out.push_back(builder.frame_turn(vision.encode(rgb),
-                                       free_space_action(depth, camera, options.free_ahead_m)));
+      std::vector<float> features;
+      auto rows =
+          vision.encode(rgb, nullptr, nullptr, builder.tower_features() ? &features : nullptr);
+      out.push_back(builder.frame_turn(
+          std::move(rows), free_space_action(depth, camera, options.free_ahead_m),
+          builder.tower_features() ? std::make_shared<const std::vector<float>>(std::move(features))
+                                   : nullptr));
     }
     if (progress && ((e + 1) % 50 == 0 || e + 1 == episodes.size()))
       std::fprintf(stderr, "\rfree-space frames: %zu/%zu episodes", e + 1, episodes.size());

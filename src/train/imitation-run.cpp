@@ -155,6 +155,7 @@ nlohmann::json invocation_json(const ImitationRunOptions& o, const Progress& res
   return {
       {"init", o.init_llm},
       {"vision", o.vision},
+      {"train_projector", o.train_projector},
       {"episodes", o.episodes_path},
       {"val", o.val_path},
       {"val_count", o.val_count},
@@ -197,11 +198,16 @@ void copy_file_atomic(const std::string& from, const std::string& to) {
   out.commit();
 }
 
-// The trained pair: the last round's LLM and the frozen vision.
+// The vision file the model of `round` runs with: the round's own when the projector trains.
+std::string round_vision(const ImitationRunOptions& o, int round) {
+  return o.train_projector ? round_dir(o.out_dir, round) + "/vision.gguf" : o.vision;
+}
+
+// The trained pair: the last round's LLM and its vision file.
 void copy_trained_pair(const ImitationRunOptions& o) {
   const std::string last = round_dir(o.out_dir, o.rounds - 1);
   copy_file_atomic(last + "/llm.gguf", (fs::path(o.out_dir) / "llm.gguf").string());
-  copy_file_atomic(o.vision, (fs::path(o.out_dir) / "vision.gguf").string());
+  copy_file_atomic(round_vision(o, o.rounds - 1), (fs::path(o.out_dir) / "vision.gguf").string());
 }
 
 void write_recipe(const std::string& path, const nlohmann::json& invocations) {
@@ -255,7 +261,8 @@ int run_imitation(const ImitationRunOptions& o) {
                                     o.vision, static_cast<uint32_t>(vision->embedding_dim()));
   if (!mismatch.empty()) throw Error(mismatch);
   const DriverOptions driver_options = reference_driver_options();
-  const WindowSequenceBuilder builder(*init_llm, driver_options, vision->tokens_per_frame());
+  const WindowSequenceBuilder builder(*init_llm, driver_options, vision->tokens_per_frame(),
+                                      o.train_projector);
 
   TrainerOptions topt;
   topt.optimizer.learning_rate = o.learning_rate;
@@ -265,6 +272,7 @@ int run_imitation(const ImitationRunOptions& o) {
   topt.threads = o.threads;
   topt.candidates = builder.candidate_tokens();
   topt.keyframe_weight = o.keyframe_weight;
+  if (o.train_projector) topt.projector_vision = o.vision;
   auto trainer = BackboneTrainer::create(o.init_llm, topt);
   // An epoch saves its checkpoint, then state.json: a command killed between the two left a
   // checkpoint one epoch ahead (with no state.json at all after the first epoch).
@@ -306,12 +314,16 @@ int run_imitation(const ImitationRunOptions& o) {
   for (int round = 0; round < o.rounds; ++round) {
     const auto episodes = round_episodes(train_set, round, o);
     // Rounds before the resumed one are collected again: collection is deterministic.
+    std::unique_ptr<VisionEncoder> student_vision;
     std::unique_ptr<LanguageModel> student_llm;
     std::unique_ptr<Driver> student;
     if (round > 0) {
+      if (o.train_projector)
+        student_vision = VisionEncoder::load(round_vision(o, round - 1), runtime);
       student_llm = LanguageModel::load(round_dir(o.out_dir, round - 1) + "/llm.gguf",
                                         LanguageModel::Options{}, runtime);
-      student = Driver::create(*vision, *student_llm, driver_options);
+      student =
+          Driver::create(student_vision ? *student_vision : *vision, *student_llm, driver_options);
     }
     eval::EvalOptions round_rollout = rollout;
     if (round > 0) round_rollout.max_steps = o.rollout_steps;  // the expert ends by itself
@@ -320,8 +332,9 @@ int run_imitation(const ImitationRunOptions& o) {
     round_expert.seed = o.seed + static_cast<uint64_t>(round);
     round_expert.takeover = takeover_in_round(o, round);
     const auto collected = collect_windows(
-        episodes, *vision, student.get(), round_expert, builder, round_rollout,
-        "round " + std::to_string(round) + (round ? " on-policy" : " expert"), o.progress, &data);
+        episodes, student_vision ? *student_vision : *vision, student.get(), round_expert, builder,
+        round_rollout, "round " + std::to_string(round) + (round ? " on-policy" : " expert"),
+        o.progress, &data);
     size_t free_space_frames = 0;
     if (round == 0 && o.free_space_poses > 0) {
       FreeSpaceOptions free_space;
@@ -395,9 +408,11 @@ int run_imitation(const ImitationRunOptions& o) {
     export_options.weight_type = GGML_TYPE_F32;
     export_options.decoding = driver_options;  // what the window sequences were built with
     trainer->export_gguf(dir + "/llm.gguf", export_options);
+    if (o.train_projector) trainer->export_vision_gguf(round_vision(o, round));
     if (!o.val_path.empty()) {
       auto llm = LanguageModel::load(dir + "/llm.gguf", LanguageModel::Options{}, runtime);
-      auto driver = Driver::create(*vision, *llm, driver_options);
+      auto round_encoder = VisionEncoder::load(round_vision(o, round), runtime);
+      auto driver = Driver::create(*round_encoder, *llm, driver_options);
       eval::EvalOptions val = rollout;
       val.episodes_path = o.val_path;
       val.limit = o.val_count;

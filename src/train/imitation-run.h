@@ -5,8 +5,9 @@
 // the last finished epoch.
 //
 // Output directory: state.json (progress), checkpoint.gguf (trainer state), curve.jsonl (one
-// line per epoch and per round evaluation), round-K/llm.gguf and round-K/val/ (evaluation
-// results), llm.gguf + vision.gguf (the trained pair) at the end, and recipe.json (one entry
+// line per epoch and per round evaluation), round-K/llm.gguf (and round-K/vision.gguf when the
+// projector trains) and round-K/val/ (evaluation results), llm.gguf + vision.gguf (the
+// trained pair) at the end, and recipe.json (one entry
 // per command that trained, with its options).
 #pragma once
 
@@ -21,9 +22,12 @@
 namespace edgevln::train {
 
 struct ImitationRunOptions {
-  std::string init_llm, vision;  // `edgevln synth` output: the initial LLM and the frozen vision
-  std::string episodes_path;     // train split
-  std::string val_path;          // held-out split evaluated after each round; empty: none
+  std::string init_llm, vision;  // `edgevln synth` output: the initial LLM and the vision
+  // Train the vision file's projector with the LLM (TrainerOptions::projector_vision); the
+  // tower stays frozen. Each round writes round-K/vision.gguf, which its driver runs.
+  bool train_projector = false;
+  std::string episodes_path;  // train split
+  std::string val_path;       // held-out split evaluated after each round; empty: none
   int val_count = 100;
   int expert_episodes = 1000;    // round 0
   int on_policy_episodes = 300;  // each later round

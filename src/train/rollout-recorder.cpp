@@ -7,11 +7,13 @@
 namespace edgevln::train {
 
 RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
-                                 const DriverOptions& options, const ExpertOptions& expert)
+                                 const DriverOptions& options, const ExpertOptions& expert,
+                                 bool tower_features)
     : vision_(vision),
       student_(student),
       chunk_actions_(options.max_chunk_actions),
       expert_options_(expert),
+      tower_features_(tower_features),
       schedule_{options.window_steps, options.memory_frames,
                 options.constrain_to_actions ? options.max_chunk_actions : 0},
       prune_(options.prune),
@@ -75,7 +77,13 @@ Action RolloutRecorder::act(const Observation& observation) {
     record.chunk = std::move(result.chunk);
   }
   const bool memory_candidate = driver::may_become_memory(step, step, schedule_);
-  if (record.call || memory_candidate) record.embedding = vision_.encode(observation.rgb);
+  if (record.call || memory_candidate) {
+    std::vector<float> features;
+    record.embedding =
+        vision_.encode(observation.rgb, nullptr, nullptr, tower_features_ ? &features : nullptr);
+    if (tower_features_)
+      record.tower_features = std::make_shared<const std::vector<float>>(std::move(features));
+  }
   if (memory_candidate && prune_.enabled && observation.has_depth && observation.has_pose) {
     record.cells = prune::compute_cell_voxels(observation, grid_, prune_);
     record.has_cells = true;

@@ -28,6 +28,8 @@ struct RecordedStep {
   bool by_expert = false;  // the expert acted (imitation, or after it took over)
   std::vector<Action> chunk;
   std::vector<float> embedding;  // tokens x dim, for call frames and possible memory frames
+  // The same frames' tower output (patches x tower width), when the recorder keeps it.
+  std::shared_ptr<const std::vector<float>> tower_features;
   bool has_cells = false;
   prune::CellVoxels cells;
 };
@@ -62,9 +64,10 @@ class RolloutRecorder final : public eval::Agent {
  public:
   // `student` null: the expert acts, in chunks of options.max_chunk_actions. Otherwise the
   // driver acts and is reset per episode. `options` are the driver's: which frames it encodes
-  // (window, memory, longest chunk) and how it prunes.
+  // (window, memory, longest chunk) and how it prunes. `tower_features`: keep each encoded
+  // frame's tower output too (a projector trained with the LLM computes its rows from it).
   RolloutRecorder(VisionEncoder& vision, Driver* student, const DriverOptions& options,
-                  const ExpertOptions& expert = {});
+                  const ExpertOptions& expert = {}, bool tower_features = false);
 
   void reset(const eval::EpisodeContext& context) override;
   Action act(const Observation& observation) override;
@@ -80,6 +83,7 @@ class RolloutRecorder final : public eval::Agent {
   Driver* student_;
   int chunk_actions_;
   ExpertOptions expert_options_;
+  bool tower_features_;
   sim::Rng takeover_draws_{0};  // this episode's takeover draws
   sim::Rng noise_draws_{0};     // and its noise's, a stream of its own
   driver::WindowSchedule schedule_;

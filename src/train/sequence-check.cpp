@@ -58,4 +58,28 @@ void check_sequence(const TrainingSequence& s, const model::LlmConfig& config,
                   std::to_string(s.keyframes[i]) + ", expected 0 or 1");
 }
 
+void check_image_sources(const TrainingSequence& s, size_t features_per_frame, int tokens_per_frame,
+                         const std::string& where) {
+  const auto image_positions =
+      static_cast<size_t>(std::count(s.tokens.begin(), s.tokens.end(), -1));
+  if (s.image_sources.size() != image_positions)
+    throw Error(where + ": " + std::to_string(s.image_sources.size()) + " image row sources for " +
+                std::to_string(image_positions) +
+                " image positions, expected one per image position (the projector is trained, "
+                "so the rows are computed from the frames' tower output)");
+  for (size_t f = 0; f < s.frames.size(); ++f)
+    if (!s.frames[f] || s.frames[f]->size() != features_per_frame)
+      throw Error(where + ": frames[" + std::to_string(f) + "] holds " +
+                  std::to_string(s.frames[f] ? s.frames[f]->size() : 0) + " floats, expected " +
+                  std::to_string(features_per_frame) +
+                  " (patches x tower width of the projector's vision file)");
+  const int64_t rows = static_cast<int64_t>(s.frames.size()) * tokens_per_frame;
+  for (size_t i = 0; i < s.image_sources.size(); ++i)
+    if (s.image_sources[i] < 0 || s.image_sources[i] >= rows)
+      throw Error(where + ": image_sources[" + std::to_string(i) + "] is " +
+                  std::to_string(s.image_sources[i]) + ", expected 0.." + std::to_string(rows - 1) +
+                  " (" + std::to_string(s.frames.size()) + " frames x " +
+                  std::to_string(tokens_per_frame) + " tokens)");
+}
+
 }  // namespace edgevln::train

@@ -48,15 +48,6 @@ ggml_tensor* feed_forward(ggml_context* ctx, const LayerWeights& w, ggml_tensor*
   return ggml_mul_mat(ctx, w.ffn_down, ggml_swiglu_split(ctx, gate, up));
 }
 
-ggml_tensor* new_input(ggml_context* ctx, ggml_type type, int64_t ne0, int64_t ne1,
-                       const char* name) {
-  ggml_tensor* t =
-      ne1 > 0 ? ggml_new_tensor_2d(ctx, type, ne0, ne1) : ggml_new_tensor_1d(ctx, type, ne0);
-  ggml_set_name(t, name);
-  ggml_set_input(t);
-  return t;
-}
-
 }  // namespace
 
 SequenceGraph build_sequence_graph(const LlmWeights& weights, const GraphShape& shape) {
@@ -68,17 +59,17 @@ SequenceGraph build_sequence_graph(const LlmWeights& weights, const GraphShape& 
   g.graph = fresh.graph;
   ggml_context* ctx = g.ctx;
 
-  g.input_rows = new_input(ctx, GGML_TYPE_F32, c.n_embd, n, "input_rows");
-  g.positions = new_input(ctx, GGML_TYPE_I32, n, 0, "positions");
-  g.mask = new_input(ctx, GGML_TYPE_F32, n, n, "causal_mask");
-  g.label_rows = new_input(ctx, GGML_TYPE_I32, shape.labels, 0, "label_rows");
+  g.input_rows = new_input(ctx, GGML_TYPE_F32, c.n_embd, n, 0, "input_rows");
+  g.positions = new_input(ctx, GGML_TYPE_I32, n, 0, 0, "positions");
+  g.mask = new_input(ctx, GGML_TYPE_F32, n, n, 0, "causal_mask");
+  g.label_rows = new_input(ctx, GGML_TYPE_I32, shape.labels, 0, 0, "label_rows");
   ggml_tensor* lm_head = weights.output();
   if (shape.candidates > 0) {
-    g.output_rows = new_input(ctx, GGML_TYPE_F32, c.n_embd, shape.candidates, "output_rows");
+    g.output_rows = new_input(ctx, GGML_TYPE_F32, c.n_embd, shape.candidates, 0, "output_rows");
     lm_head = g.output_rows;
   }
   const int64_t columns = lm_head->ne[1];
-  g.targets = new_input(ctx, GGML_TYPE_F32, columns, shape.labels, "targets");
+  g.targets = new_input(ctx, GGML_TYPE_F32, columns, shape.labels, 0, "targets");
   if (shape.backward) {
     ggml_set_param(g.input_rows);
     if (g.output_rows) ggml_set_param(g.output_rows);
@@ -119,6 +110,16 @@ GraphContext new_graph_context(size_t nodes, bool backward) {
   fresh.ctx = ggml_init(params);
   fresh.graph = ggml_new_graph_custom(fresh.ctx, nodes, backward);
   return fresh;
+}
+
+ggml_tensor* new_input(ggml_context* ctx, ggml_type type, int64_t ne0, int64_t ne1, int64_t ne2,
+                       const char* name) {
+  ggml_tensor* t = ne2 > 0   ? ggml_new_tensor_3d(ctx, type, ne0, ne1, ne2)
+                   : ne1 > 0 ? ggml_new_tensor_2d(ctx, type, ne0, ne1)
+                             : ggml_new_tensor_1d(ctx, type, ne0);
+  ggml_set_name(t, name);
+  ggml_set_input(t);
+  return t;
 }
 
 void expand_loss(ggml_context* ctx, ggml_cgraph* graph, ggml_tensor* loss, bool backward,

@@ -46,6 +46,9 @@ struct GraphContext {
   ggml_cgraph* graph = nullptr;
 };
 GraphContext new_graph_context(size_t nodes, bool backward);
+// A named input tensor of a graph: 1-D when ne1 is 0, 2-D when ne2 is 0.
+ggml_tensor* new_input(ggml_context* ctx, ggml_type type, int64_t ne0, int64_t ne1, int64_t ne2,
+                       const char* name);
 
 // Ends a graph at `loss` (marked as output): its forward and, with `backward`, the backward
 // pass, with the gradients of `with_grads` marked as outputs so the allocator keeps them.

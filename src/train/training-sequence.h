@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace edgevln::train {
@@ -12,6 +13,13 @@ struct TrainingSequence {
   // Per position: a token id, or -1 where the next row of `image_rows` goes in instead.
   std::vector<int32_t> tokens;
   std::vector<float> image_rows;  // (count of -1 in tokens) x n_embd, in position order
+  // Where each image row comes from, for a trainer that trains the projector (the rows are then
+  // computed from these, with the projector as it stands): the tower output of each frame the
+  // sequence shows (patches x tower width, VisionEncoder::encode's tower_features), and per
+  // image row, in position order, frame index x tokens per frame + its pooled token. Empty: the
+  // image rows are fixed.
+  std::vector<std::shared_ptr<const std::vector<float>>> frames;
+  std::vector<int32_t> image_sources;
   // The logit row of position label_positions[i] is trained towards labels[i] (the token the
   // expert wants next). Positions are increasing.
   std::vector<int> label_positions;

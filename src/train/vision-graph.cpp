@@ -8,6 +8,7 @@
 #include "common/splitmix64.h"
 #include "ggml-cpu.h"
 #include "train/differentiable-ops.h"
+#include "train/projector-graph.h"
 #include "train/training-graph.h"
 
 namespace edgevln::train {
@@ -15,21 +16,6 @@ namespace edgevln::train {
 namespace {
 
 constexpr size_t kGraphNodes = 16384;
-
-ggml_tensor* new_input(ggml_context* ctx, int64_t ne0, int64_t ne1, int64_t ne2, const char* name) {
-  ggml_tensor* t = ggml_new_tensor_3d(ctx, GGML_TYPE_F32, ne0, ne1, ne2);
-  ggml_set_name(t, name);
-  ggml_set_input(t);
-  return t;
-}
-
-// cont(permute(t)) whose gradient reaches `t` contiguous: a permute's backward is a permuted
-// view, which the broadcast backward of an add (repeat_back) cannot read; a reshape's
-// backward makes it contiguous.
-ggml_tensor* permuted(ggml_context* ctx, ggml_tensor* t, int a0, int a1, int a2, int a3) {
-  ggml_tensor* same = ggml_reshape_4d(ctx, t, t->ne[0], t->ne[1], t->ne[2], t->ne[3]);
-  return ggml_cont(ctx, ggml_permute(ctx, same, a0, a1, a2, a3));
-}
 
 const char* kLayerTensors[] = {"attn_q.weight", "attn_q.bias", "attn_k.weight",   "attn_k.bias",
                                "attn_v.weight", "attn_v.bias", "attn_out.weight", "attn_out.bias",
@@ -139,8 +125,8 @@ VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& h
   if (backward)
     for (ggml_tensor* t : trainable) ggml_set_param(t);
 
-  g.patches = new_input(ctx, 3 * p * p, patches, f, "patches");
-  g.pooling = new_input(ctx, patches, tokens, 1, "pooling");
+  g.patches = new_input(ctx, GGML_TYPE_F32, 3 * p * p, patches, f, "patches");
+  g.pooling = new_input(ctx, GGML_TYPE_F32, patches, tokens, 1, "pooling");
   auto w = [&](const std::string& name) { return weights.find(name); };
 
   // ggml_conv_2d's im2col is F16, so the encoder multiplies F16 patches by the kernel rounded
@@ -172,21 +158,17 @@ VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& h
     h = layer_norm(ctx, x, lw("ln2.weight"), lw("ln2.bias"), c.layer_norm_eps);
     x = ggml_add(ctx, x, affine("ffn_down", gelu(ctx, affine("ffn_up", h), c.tower_gelu)));
   }
-  ggml_tensor* y = ggml_add(ctx, ggml_mul_mat(ctx, w("mm.0.weight"), x), w("mm.0.bias"));
-  y = ggml_add(ctx, ggml_mul_mat(ctx, w("mm.2.weight"), gelu(ctx, y, c.projector_gelu)),
-               w("mm.2.bias"));  // [dim, patches, frames]
-  // Pooling per frame: the pooling matrix is the broadcast operand.
-  ggml_tensor* by_patch = permuted(ctx, y, 1, 0, 2, 3);            // [patches, dim, f]
-  ggml_tensor* pooled_t = ggml_mul_mat(ctx, g.pooling, by_patch);  // [tokens, dim, f]
-  g.pooled = permuted(ctx, pooled_t, 1, 0, 2, 3);                  // [dim, tokens, f]
+  g.pooled = project_and_pool(ctx, weights, x, g.pooling);  // [dim, tokens, f]
   ggml_set_name(g.pooled, "pooled");
   ggml_set_output(g.pooled);
 
   ggml_tensor* rows = ggml_reshape_2d(ctx, g.pooled, dim, tokens * f);
   // A frame's row: the mean of its tokens (sum_rows, whose backward is general).
-  ggml_tensor* frame_rows = ggml_reshape_2d(
-      ctx, ggml_scale(ctx, ggml_sum_rows(ctx, pooled_t), 1.0f / static_cast<float>(tokens)), dim,
-      f);
+  ggml_tensor* frame_rows =
+      ggml_reshape_2d(ctx,
+                      ggml_scale(ctx, ggml_sum_rows(ctx, permuted(ctx, g.pooled, 1, 0, 2, 3)),
+                                 1.0f / static_cast<float>(tokens)),
+                      dim, f);
   const auto& groups = heads.groups();
   for (size_t i = 0; i < groups.size(); ++i) {
     const int64_t classes = static_cast<int64_t>(groups[i].classes.size());

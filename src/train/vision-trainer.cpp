@@ -13,13 +13,11 @@
 #include "common/atomic-file.h"
 #include "eval/evaluator.h"
 #include "eval/gzip-file.h"
-#include "gguf.h"
-#include "model/gguf-writer.h"
-#include "model/tensor-encode.h"
 #include "sim/random-poses.h"
 #include "sim/random.h"
 #include "train/checkpoint.h"
 #include "train/learning-curve.h"
+#include "train/vision-export.h"
 #include "vision/pooling.h"
 
 namespace edgevln::train {
@@ -184,23 +182,6 @@ json evaluation_json(const VisionEvaluation& e) {
   for (const GroupScore& s : e.groups)
     groups[s.group] = {{"loss", s.loss}, {"accuracy", s.accuracy}, {"majority", s.majority}};
   return groups;
-}
-
-void export_vision(const std::string& init_path, const VisionWeights& weights,
-                   const std::string& path, const std::string& provenance) {
-  model::GgufFile init(init_path);
-  model::GgufWriter writer(path);
-  gguf_set_kv(writer.meta(), init.raw());
-  gguf_remove_key(writer.meta(), "edgevln.synth.recipe");
-  writer.set_string("edgevln.train.vision", provenance);
-  for (const model::TensorInfo& t : init.tensors()) writer.declare_tensor(t.name, t.type, t.shape);
-  writer.write_header();
-  for (const model::TensorInfo& t : init.tensors()) {
-    ggml_tensor* w = weights.find(t.name);
-    const auto bytes = model::encode_rows(t.type, f32_data(w), ggml_nrows(w), w->ne[0]);
-    writer.write_tensor(t.name, bytes.data(), bytes.size());
-  }
-  writer.finish();
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "train/window-sequences.h"
 
+#include <algorithm>
+
 #include "driver/memory-schedule.h"
 #include "driver/streamvln-prompt.h"
 #include "prune/voxel-pruner.h"
@@ -25,14 +27,46 @@ const std::vector<float>& embedding_at(const RecordedEpisode& episode, int step)
   return e;
 }
 
+const std::shared_ptr<const std::vector<float>>& features_at(const RecordedEpisode& episode,
+                                                             int step) {
+  const auto& f = episode.steps[static_cast<size_t>(step)].tower_features;
+  if (!f)
+    throw Error("train: episode " + std::to_string(episode.episode_id) +
+                " has no tower features for step " + std::to_string(step) +
+                ", which a sequence for the projector's training needs");
+  return f;
+}
+
+// Which rows of the frames a sequence shows come in, in position order: frame slots in order
+// of first use.
+class RowSources {
+ public:
+  RowSources(TrainingSequence& seq, int tokens_per_frame) : seq_(seq), tokens_(tokens_per_frame) {}
+
+  void add(const std::shared_ptr<const std::vector<float>>& features, int token) {
+    auto it = std::find(seq_.frames.begin(), seq_.frames.end(), features);
+    if (it == seq_.frames.end()) it = seq_.frames.insert(seq_.frames.end(), features);
+    seq_.image_sources.push_back(static_cast<int32_t>(it - seq_.frames.begin()) * tokens_ + token);
+  }
+  void add_frame(const std::shared_ptr<const std::vector<float>>& features) {
+    for (int t = 0; t < tokens_; ++t) add(features, t);
+  }
+
+ private:
+  TrainingSequence& seq_;
+  int tokens_;
+};
+
 }  // namespace
 
 WindowSequenceBuilder::WindowSequenceBuilder(const LanguageModel& llm, const DriverOptions& options,
-                                             int tokens_per_frame)
+                                             int tokens_per_frame, bool tower_features)
     : llm_(llm),
       options_(options),
       decoder_(llm, true, options.min_chunk_actions, options.max_chunk_actions),
-      grid_(prune::token_grid(tokens_per_frame)) {}
+      tokens_per_frame_(tokens_per_frame),
+      grid_(prune::token_grid(tokens_per_frame)),
+      tower_features_(tower_features) {}
 
 int32_t WindowSequenceBuilder::action_token(Action action) const {
   return decoder_.chunk_tokens({action}).front();
@@ -61,9 +95,17 @@ void WindowSequenceBuilder::append_segments(TrainingSequence& seq,
   }
 }
 
-TrainingSequence WindowSequenceBuilder::frame_turn(std::vector<float> embedding,
-                                                   Action action) const {
+TrainingSequence WindowSequenceBuilder::frame_turn(
+    std::vector<float> embedding, Action action,
+    std::shared_ptr<const std::vector<float>> features) const {
   TrainingSequence seq;
+  if (tower_features_) {
+    if (!features)
+      throw Error(
+          "train: a single-frame turn without the frame's tower features, which the "
+          "projector's training needs");
+    RowSources(seq, tokens_per_frame_).add_frame(features);
+  }
   append_segments(
       seq, driver::later_turn(std::move(embedding), false, driver::streamvln_image_phrases()[0]));
   append_tokens(seq, decoder_.header());
@@ -92,26 +134,43 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
     const RecordedStep& step = steps[static_cast<size_t>(t)];
     if (!step.call) continue;
     if (!open) {
+      windows.emplace_back();
+      RowSources sources(windows.back(), tokens_per_frame_);
       std::vector<std::vector<float>> memory;
       if (t > 0) {
         const auto memory_at = driver::memory_steps(t, options_.memory_frames);
-        std::vector<std::vector<float>> blocks;
+        std::vector<std::vector<float>> blocks, row_ids;
         std::vector<const prune::CellVoxels*> cells;
-        for (int s : memory_at) {
-          blocks.push_back(embedding_at(episode, s));
-          const RecordedStep& m = steps[static_cast<size_t>(s)];
+        for (size_t f = 0; f < memory_at.size(); ++f) {
+          blocks.push_back(embedding_at(episode, memory_at[f]));
+          const RecordedStep& m = steps[static_cast<size_t>(memory_at[f])];
           cells.push_back(m.has_cells ? &m.cells : nullptr);
+          // One-float rows naming (memory frame, token): the same pruning says which rows stay.
+          std::vector<float> ids(static_cast<size_t>(tokens_per_frame_));
+          for (int r = 0; r < tokens_per_frame_; ++r)
+            ids[static_cast<size_t>(r)] = static_cast<float>(f * tokens_per_frame_ + r);
+          row_ids.push_back(std::move(ids));
         }
         memory = prune::prune_memory_blocks(memory_at, blocks, cells, grid_, dim, options_.prune,
                                             nullptr);
+        if (tower_features_)
+          for (const auto& kept : prune::prune_memory_blocks(memory_at, row_ids, cells, grid_, 1,
+                                                             options_.prune, nullptr))
+            for (float id : kept) {
+              const int row = static_cast<int>(id);
+              sources.add(features_at(episode, memory_at[row / tokens_per_frame_]),
+                          row % tokens_per_frame_);
+            }
       }
-      windows.emplace_back();
+      if (tower_features_) sources.add_frame(features_at(episode, t));
       pending_end = false;
       previous_action = -1;
       add_segments(driver::window_first_turn(episode.instruction, t > 0, memory,
                                              embedding_at(episode, t), false, phrase));
       open = true;
     } else {
+      if (tower_features_)
+        RowSources(windows.back(), tokens_per_frame_).add_frame(features_at(episode, t));
       add_segments(driver::later_turn(embedding_at(episode, t), false, phrase));
     }
     TrainingSequence& seq = windows.back();

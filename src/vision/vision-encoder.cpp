@@ -34,7 +34,8 @@ class GgmlVisionEncoder final : public VisionEncoder {
   int embedding_dim() const override { return static_cast<int>(config_.projection_dim); }
   int tower_width() const override { return static_cast<int>(config_.width); }
   std::vector<float> encode(const Image& image, VisionTiming* timing,
-                            std::vector<float>* tower_mean) override;
+                            std::vector<float>* tower_mean,
+                            std::vector<float>* tower_features) override;
 
  private:
   void load_weights(const model::GgufFile& file);
@@ -54,6 +55,7 @@ class GgmlVisionEncoder final : public VisionEncoder {
   ggml_tensor* input_ = nullptr;
   ggml_tensor* output_ = nullptr;
   ggml_tensor* tower_mean_ = nullptr;
+  ggml_tensor* tower_features_ = nullptr;
 
   ggml_tensor *patch_w_ = nullptr, *patch_b_ = nullptr, *position_ = nullptr;
   ggml_tensor *mm0_w_ = nullptr, *mm0_b_ = nullptr, *mm2_w_ = nullptr, *mm2_b_ = nullptr;
@@ -207,6 +209,9 @@ void GgmlVisionEncoder::build_graph() {
              config_.tower_gelu);
     x = ggml_add(ctx, x, ggml_add(ctx, ggml_mul_mat(ctx, l.down_w, h), f32(ctx, l.down_b)));
   }
+  tower_features_ = x;  // [width, patches]; an output, so the allocator keeps it
+  ggml_set_name(tower_features_, "tower_features");
+  ggml_set_output(tower_features_);
   // What a stop head reads of the frame: the tower's output averaged over patches.
   tower_mean_ = ggml_mean(ctx, ggml_cont(ctx, ggml_transpose(ctx, x)));  // [1, width]
   ggml_set_name(tower_mean_, "tower_mean");
@@ -228,7 +233,8 @@ void GgmlVisionEncoder::build_graph() {
 }
 
 std::vector<float> GgmlVisionEncoder::encode(const Image& image, VisionTiming* timing,
-                                             std::vector<float>* tower_mean) {
+                                             std::vector<float>* tower_mean,
+                                             std::vector<float>* tower_features) {
   auto start = Clock::now();
   const auto planes = preprocess_image(image, image_size(), config_.image_mean, config_.image_std);
   ggml_backend_tensor_set(input_, planes.data(), 0, planes.size() * sizeof(float));
@@ -241,6 +247,11 @@ std::vector<float> GgmlVisionEncoder::encode(const Image& image, VisionTiming* t
   if (tower_mean) {
     tower_mean->resize(config_.width);
     ggml_backend_tensor_get(tower_mean_, tower_mean->data(), 0, config_.width * sizeof(float));
+  }
+  if (tower_features) {
+    tower_features->resize(static_cast<size_t>(ggml_nelements(tower_features_)));
+    ggml_backend_tensor_get(tower_features_, tower_features->data(), 0,
+                            ggml_nbytes(tower_features_));
   }
   if (timing) {
     timing->preprocess_ms = preprocess_ms;

@@ -9,6 +9,7 @@
 
 #include "common/atomic-file.h"
 #include "eval/episode-generator.h"
+#include "model/gguf-file.h"
 #include "test-support.h"
 #include "train/imitation-run.h"
 #include "train/train-fixtures.h"
@@ -248,4 +249,43 @@ TEST(ImitationRun, BadInputNamesTheProblem) {
   o.expert_noise = 0;
   o.expert_tolerance = 0.25;
   expect_refused(o, "--expert-tolerance");
+}
+
+// --train-projector: each round writes its vision file (the projector trained, the tower
+// as it was), the next round's driver and the round's evaluation run it, the trained pair is the
+// last round's; a resume without the flag is refused by the checkpoint.
+TEST(ImitationRun, TrainsTheProjectorAndShipsTheRoundsVisionFile) {
+  const RunFiles f = run_files();
+  const std::string out = test::scratch_dir("imitation-projector");
+  fs::remove_all(out);
+  auto o = small_run(f, out);
+  o.train_projector = true;
+  o.free_space_poses = 1;
+  ASSERT_EQ(train::run_imitation(o), 0);
+  for (const char* name : {"round-0/vision.gguf", "round-1/vision.gguf", "vision.gguf"})
+    ASSERT_TRUE(fs::exists(out + "/" + name)) << name;
+  EXPECT_EQ(read_file(out + "/vision.gguf"), read_file(out + "/round-1/vision.gguf"));
+  EXPECT_FALSE(read_file(out + "/round-0/vision.gguf") == read_file(out + "/round-1/vision.gguf"));
+  const model::GgufFile initial(f.backbone.vision_path), trained(out + "/vision.gguf");
+  auto tensor_bytes = [](const model::GgufFile& file, const std::string& name) {
+    const model::TensorInfo* t = file.find_tensor(name);
+    std::vector<uint8_t> bytes(t ? t->bytes : 0);
+    if (t) file.read_tensor_data(*t, bytes.data());
+    return bytes;
+  };
+  EXPECT_EQ(tensor_bytes(trained, "v.blk.0.attn_q.weight"),
+            tensor_bytes(initial, "v.blk.0.attn_q.weight"));
+  EXPECT_NE(tensor_bytes(trained, "mm.0.weight"), tensor_bytes(initial, "mm.0.weight"));
+  const auto recipe = nlohmann::json::parse(read_file(out + "/recipe.json"));
+  EXPECT_EQ(recipe.at("invocations").back().at("train_projector"), true);
+
+  // Asked for one more round without the flag: the run's checkpoint holds the projector.
+  o.train_projector = false;
+  o.rounds = 3;
+  try {
+    train::run_imitation(o);
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("trains the projector"), std::string::npos) << e.what();
+  }
 }

@@ -1,0 +1,33 @@
+// The vision side's projector and pooling as a training graph over frames whose tower output is
+// given: what the backbone trainer runs when it trains the projector with the LLM. The LLM's
+// backward gives the gradient of the loss at each image row; a row is one pooled token of one
+// frame, so the projector's gradient is the backward of sum(pooled * upstream), where upstream
+// holds each row's gradient at its (frame, token), summed where a row is used twice.
+#pragma once
+
+#include "ggml.h"
+#include "train/vision-graph.h"
+
+namespace edgevln::train {
+
+// mlp2x_gelu then the bilinear pooling per frame, op for op as the inference encoder:
+// `features` [width, patches, frames], `pooling` [patches, tokens] -> [dim, tokens, frames].
+ggml_tensor* project_and_pool(ggml_context* ctx, const VisionWeights& weights,
+                              ggml_tensor* features, ggml_tensor* pooling);
+
+struct ProjectorGraph {
+  ggml_context* ctx = nullptr;
+  ggml_cgraph* graph = nullptr;
+  ggml_tensor* features = nullptr;  // [width, patches, frames]
+  ggml_tensor* pooling = nullptr;   // [patches, tokens]: bilinear_pooling_weights
+  ggml_tensor* upstream = nullptr;  // [dim, tokens, frames]: the loss's gradient at the rows
+  ggml_tensor* pooled = nullptr;    // [dim, tokens, frames]: the image rows
+  ggml_tensor* loss = nullptr;      // sum(pooled * upstream)
+};
+
+// With `backward`, the projector's tensors (VisionWeights::projector) are parameters and the
+// graph holds their gradients.
+ProjectorGraph build_projector_graph(const VisionWeights& weights, int frames, bool backward);
+void free_projector_graph(ProjectorGraph& graph);
+
+}  // namespace edgevln::train
