@@ -43,6 +43,20 @@ namespace edgevln::driver {
 
 namespace {
 
+// The LLM's interrupt for a scope (a background job's passes): cleared however the scope ends.
+class InterruptScope {
+ public:
+  InterruptScope(LanguageModel& llm, std::function<bool()> interrupted) : llm_(llm) {
+    llm_.set_interrupt(std::move(interrupted));
+  }
+  ~InterruptScope() { llm_.set_interrupt({}); }
+  InterruptScope(const InterruptScope&) = delete;
+  InterruptScope& operator=(const InterruptScope&) = delete;
+
+ private:
+  LanguageModel& llm_;
+};
+
 class StreamVlnDriver final : public Driver {
  public:
   StreamVlnDriver(VisionEncoder& vision, LanguageModel& llm, const DriverOptions& options,
@@ -373,16 +387,10 @@ void StreamVlnDriver::plan_background() {
     catch_up_queued_ = false;
     if (episode_ != episode) return;
     const auto yield = [worker] { return worker->pause_requested(); };
-    llm_.set_interrupt(yield);
-    try {
-      StepResult tally;
-      if (redecode_answer(yield) && !yield() && !next_prefix_.empty())
-        next_prefix_.extend(llm_, arrived_before, run_rows(tally), yield);
-    } catch (...) {
-      llm_.set_interrupt({});
-      throw;
-    }
-    llm_.set_interrupt({});
+    const InterruptScope interruptible(llm_, yield);
+    StepResult tally;
+    if (redecode_answer(yield) && !yield() && !next_prefix_.empty())
+      next_prefix_.extend(llm_, arrived_before, run_rows(tally), yield);
   });
 }
 
