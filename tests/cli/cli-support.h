@@ -88,8 +88,7 @@ inline KilledRun kill_after(std::vector<std::string> args, double delay_s, const
   EXPECT_EQ(spawned, 0) << EDGEVLN_CLI;
   if (spawned != 0) return result;
   const auto started = std::chrono::steady_clock::now();
-  const auto deadline =
-      started + std::chrono::microseconds(static_cast<int64_t>(delay_s * 1e6));
+  const auto deadline = started + std::chrono::microseconds(static_cast<int64_t>(delay_s * 1e6));
   const auto ran_s = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   };
