@@ -107,6 +107,7 @@ class GgmlBackboneTrainer final : public BackboneTrainer {
   void fill_inputs(const SequenceGraph& g, const TrainingSequence& s, const LabelRows& label,
                    const float* image_rows);
   void accumulate(const SequenceGraph& g, const TrainingSequence& s);
+  void set_projector_inputs(const ProjectorGraph& p, const TrainingSequence& s);
   // The projector's pass over the sequence's frames (graph slot 1): its rows in position order.
   std::vector<float> project(const ProjectorGraph& p, const TrainingSequence& s);
   // The image rows' gradients (the LLM graph's, at the image positions) back into the projector.
@@ -214,12 +215,17 @@ void GgmlBackboneTrainer::accumulate(const SequenceGraph& g, const TrainingSeque
   }
 }
 
-std::vector<float> GgmlBackboneTrainer::project(const ProjectorGraph& p,
-                                                const TrainingSequence& s) {
+void GgmlBackboneTrainer::set_projector_inputs(const ProjectorGraph& p,
+                                               const TrainingSequence& s) {
   std::vector<float> features;
   for (const auto& frame : s.frames) features.insert(features.end(), frame->begin(), frame->end());
   ggml_backend_tensor_set(p.features, features.data(), 0, features.size() * sizeof(float));
   ggml_backend_tensor_set(p.pooling, pooling_.data(), 0, pooling_.size() * sizeof(float));
+}
+
+std::vector<float> GgmlBackboneTrainer::project(const ProjectorGraph& p,
+                                                const TrainingSequence& s) {
+  set_projector_inputs(p, s);
   std::vector<float> zero(static_cast<size_t>(ggml_nelements(p.upstream)), 0.0f);
   ggml_backend_tensor_set(p.upstream, zero.data(), 0, zero.size() * sizeof(float));
   if (ggml_graph_get_grad(p.graph, p.loss)) ggml_graph_reset(p.graph);
@@ -248,6 +254,8 @@ void GgmlBackboneTrainer::accumulate_projector(const ProjectorGraph& p, const Se
     const float* grad = input_grad + position * e;
     for (size_t k = 0; k < e; ++k) into[k] += grad[k];
   }
+  // The allocator may have reused the inputs' memory after their last reader: set them again.
+  set_projector_inputs(p, s);
   ggml_backend_tensor_set(p.upstream, upstream.data(), 0, upstream.size() * sizeof(float));
   ggml_graph_reset(p.graph);
   cpu_.compute(p.graph);
@@ -307,7 +315,10 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
     if (backward) accumulate(g, s);
     if (backward && projected) accumulate_projector(p, g, s);
     if (out) {
-      out->image_rows = projected ? std::move(image_rows) : s.image_rows;
+      if (projected)
+        out->image_rows = std::move(image_rows);
+      else
+        out->image_rows = s.image_rows;
       out->rows = result.labels;
       out->columns = static_cast<int>(columns);
       out->logits = std::move(logits);

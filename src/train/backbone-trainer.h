@@ -1,7 +1,8 @@
 // Imitation training of the backbone's Qwen2 LLM (and, as an option, the vision projector with
 // it; the tower stays frozen): the forward
 // of src/train/training-graph.h on ggml's CPU backend, its ggml backward, AdamW on the host,
-// resumable checkpoints and export to an LLM GGUF that LanguageModel loads.
+// resumable checkpoints and export to an LLM GGUF that LanguageModel loads (and, with the
+// projector, a vision GGUF that VisionEncoder loads).
 //
 //   auto trainer = BackboneTrainer::create("llm.gguf", options);
 //   for (int e = 0; e < epochs; ++e) trainer->train_epoch(train_set, progress);

@@ -210,6 +210,20 @@ void copy_trained_pair(const ImitationRunOptions& o) {
   copy_file_atomic(round_vision(o, o.rounds - 1), (fs::path(o.out_dir) / "vision.gguf").string());
 }
 
+// A rerun trains, or finishes, the run its directory holds: with the projector trained or not,
+// as the last command that trained it said (recipe.json; an entry from before the field: not).
+void check_same_projector_training(const nlohmann::json& invocations,
+                                   const ImitationRunOptions& o, const std::string& recipe_path) {
+  if (invocations.empty()) return;
+  const nlohmann::json& last = invocations.back();
+  const bool trained = last.contains("train_projector") && last["train_projector"].is_boolean() &&
+                       last["train_projector"].get<bool>();
+  if (trained != o.train_projector)
+    throw Error(recipe_path + ": the run in " + o.out_dir + " was trained " +
+                (trained ? "with" : "without") + " --train-projector; rerun it " +
+                (trained ? "with" : "without") + " the flag, or start another --out");
+}
+
 void write_recipe(const std::string& path, const nlohmann::json& invocations) {
   write_file_atomic(path, nlohmann::json{{"invocations", invocations}}.dump(2) + "\n");
 }
@@ -246,6 +260,7 @@ int run_imitation(const ImitationRunOptions& o) {
   Progress resume = read_progress(state_path);
   const std::string recipe_path = (fs::path(o.out_dir) / "recipe.json").string();
   nlohmann::json invocations = read_invocations(recipe_path);  // a bad file fails here
+  check_same_projector_training(invocations, o, recipe_path);
 
   if (resume.round >= o.rounds) {  // finished: nothing to train, the recipe stays as it is
     copy_trained_pair(o);

@@ -24,12 +24,11 @@ ggml_tensor* project_and_pool(ggml_context* ctx, const VisionWeights& weights,
   return permuted(ctx, pooled_t, 1, 0, 2, 3);                    // [dim, tokens, f]
 }
 
-ProjectorGraph build_projector_graph(const VisionWeights& weights, int frames, bool backward) {
+namespace {
+
+// The graph's tensors into `g`, whose context and graph are made.
+void build_into(ProjectorGraph& g, const VisionWeights& weights, int frames, bool backward) {
   const model::VisionConfig& c = weights.config();
-  const GraphContext fresh = new_graph_context(kGraphNodes, backward);
-  ProjectorGraph g;
-  g.ctx = fresh.ctx;
-  g.graph = fresh.graph;
   const std::vector<ggml_tensor*> trainable = weights.projector();
   if (backward)
     for (ggml_tensor* t : trainable) ggml_set_param(t);
@@ -42,6 +41,21 @@ ProjectorGraph build_projector_graph(const VisionWeights& weights, int frames, b
   ggml_set_output(g.pooled);
   g.loss = ggml_sum(g.ctx, ggml_mul(g.ctx, g.pooled, g.upstream));
   expand_loss(g.ctx, g.graph, g.loss, backward, trainable);
+}
+
+}  // namespace
+
+ProjectorGraph build_projector_graph(const VisionWeights& weights, int frames, bool backward) {
+  const GraphContext fresh = new_graph_context(kGraphNodes, backward);
+  ProjectorGraph g;
+  g.ctx = fresh.ctx;
+  g.graph = fresh.graph;
+  try {
+    build_into(g, weights, frames, backward);
+  } catch (...) {
+    free_projector_graph(g);
+    throw;
+  }
   return g;
 }
 

@@ -10,8 +10,10 @@
 
 namespace edgevln::train {
 
-// mlp2x_gelu then the bilinear pooling per frame, op for op as the inference encoder:
-// `features` [width, patches, frames], `pooling` [patches, tokens] -> [dim, tokens, frames].
+// mlp2x_gelu then the bilinear pooling per frame, the inference encoder's function (its GELU
+// composed from differentiable ops, differentiable-ops.h; equal within 1e-5 of the largest row
+// value): `features` [width, patches, frames], `pooling` [patches, tokens] -> [dim, tokens,
+// frames].
 ggml_tensor* project_and_pool(ggml_context* ctx, const VisionWeights& weights,
                               ggml_tensor* features, ggml_tensor* pooling);
 

@@ -218,7 +218,7 @@ struct FaultFigures {
 // The run time is the reference's until a first run ends before its kill: then the runs are
 // faster than the reference was (it ran while other tests loaded the CPU, or before the page
 // cache held the model), the run time becomes nine tenths of that run's, and the first kill is
-// tried again at the same share of it on a fresh directory, up to kFirstKillTries times.
+// tried again at the same share of it on a fresh directory: kFirstKillTries tries in all.
 inline FaultFigures kill_trials(const std::string& name, const FaultCommand& c, uint32_t seed,
                                 int trials) {
   constexpr int kFirstKillTries = 3;

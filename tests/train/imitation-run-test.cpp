@@ -11,6 +11,7 @@
 #include "eval/episode-generator.h"
 #include "model/gguf-file.h"
 #include "test-support.h"
+#include "train/backbone-trainer.h"
 #include "train/imitation-run.h"
 #include "train/train-fixtures.h"
 
@@ -279,11 +280,28 @@ TEST(ImitationRun, TrainsTheProjectorAndShipsTheRoundsVisionFile) {
   const auto recipe = nlohmann::json::parse(read_file(out + "/recipe.json"));
   EXPECT_EQ(recipe.at("invocations").back().at("train_projector"), true);
 
-  // Asked for one more round without the flag: the run's checkpoint holds the projector.
+  // Asked again without the flag, finished or for one more round: refused, the pair kept.
+  const std::string pair = read_file(out + "/vision.gguf") + read_file(out + "/llm.gguf");
   o.train_projector = false;
-  o.rounds = 3;
+  for (int rounds : {2, 3}) {
+    o.rounds = rounds;
+    try {
+      train::run_imitation(o);
+      ADD_FAILURE() << "expected an error, --rounds " << rounds;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("recipe.json: the run in " + out +
+                                           " was trained with --train-projector"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_TRUE(read_file(out + "/vision.gguf") + read_file(out + "/llm.gguf") == pair);
+  // The checkpoint says so too, to a trainer that keeps the rows fixed.
+  train::TrainerOptions frozen;
+  frozen.seed = o.seed;
   try {
-    train::run_imitation(o);
+    train::BackboneTrainer::create(f.backbone.llm_path, frozen)
+        ->load_checkpoint(out + "/checkpoint.gguf");
     ADD_FAILURE() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("trains the projector"), std::string::npos) << e.what();

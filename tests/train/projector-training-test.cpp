@@ -115,31 +115,33 @@ TEST(ProjectorTraining, RowsFromTowerFeaturesAreTheEncodersRows) {
 TEST(ProjectorTraining, BackwardMatchesFiniteDifferences) {
   const Windows& w = expert_windows();
   auto trainer = train::BackboneTrainer::create(w.pair.llm_path, options_for(w, true));
-  const auto& sequence = w.sequences.back();  // memory rows, pruned, and later turns
   // mm.0 maps the tower's 32 to 64, mm.2 the 64 to the LLM's 64.
   const std::vector<std::pair<std::string, int64_t>> probes = {
       {"mm.0.weight", 64 * 32}, {"mm.0.bias", 64}, {"mm.2.weight", 64 * 64}, {"mm.2.bias", 64}};
-  for (const auto& [tensor, size] : probes) {
-    std::vector<int64_t> region;
-    for (int64_t k = 0; k < size; k += 5) region.push_back(k);
-    const auto grads = trainer->gradient(sequence, tensor, region);
-    size_t best = 0;
-    for (size_t i = 1; i < grads.size(); ++i)
-      if (std::fabs(grads[i]) > std::fabs(grads[best])) best = i;
-    float& weight = trainer->weight(tensor, region[best]);
-    const float original = weight;
-    const float h = 1e-2f * std::max(1.0f, std::fabs(original));
-    weight = original + h;
-    const double up = trainer->forward(sequence).loss;
-    weight = original - h;
-    const double down = trainer->forward(sequence).loss;
-    weight = original;
-    const double numeric = (up - down) / (2.0 * double(h));
-    std::printf("%-12s [%5lld] backward %+.6e  finite-diff %+.6e\n", tensor.c_str(),
-                static_cast<long long>(region[best]), grads[best], numeric);
-    EXPECT_GT(std::fabs(grads[best]), 1e-4) << tensor << ": gradient too small to check";
-    EXPECT_NEAR(grads[best], numeric, 2e-2 * std::fabs(numeric) + 1e-5) << tensor;
-  }
+  // The first window (8 frames: the allocator puts gradients where the pooling matrix was once
+  // read, so a second pass must set its inputs again) and the last (pruned memory rows).
+  for (const auto* sequence : {&w.sequences.front(), &w.sequences.back()})
+    for (const auto& [tensor, size] : probes) {
+      std::vector<int64_t> region;
+      for (int64_t k = 0; k < size; k += 5) region.push_back(k);
+      const auto grads = trainer->gradient(*sequence, tensor, region);
+      size_t best = 0;
+      for (size_t i = 1; i < grads.size(); ++i)
+        if (std::fabs(grads[i]) > std::fabs(grads[best])) best = i;
+      float& weight = trainer->weight(tensor, region[best]);
+      const float original = weight;
+      const float h = 1e-2f * std::max(1.0f, std::fabs(original));
+      weight = original + h;
+      const double up = trainer->forward(*sequence).loss;
+      weight = original - h;
+      const double down = trainer->forward(*sequence).loss;
+      weight = original;
+      const double numeric = (up - down) / (2.0 * double(h));
+      std::printf("%-12s [%5lld] backward %+.6e  finite-diff %+.6e\n", tensor.c_str(),
+                  static_cast<long long>(region[best]), grads[best], numeric);
+      EXPECT_GT(std::fabs(grads[best]), 1e-4) << tensor << ": gradient too small to check";
+      EXPECT_NEAR(grads[best], numeric, 2e-2 * std::fabs(numeric) + 1e-5) << tensor;
+    }
 }
 
 TEST(ProjectorTraining, TrainsExportsWhatTheEncoderRunsAndResumesBitIdentically) {
