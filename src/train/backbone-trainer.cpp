@@ -215,8 +215,7 @@ void GgmlBackboneTrainer::accumulate(const SequenceGraph& g, const TrainingSeque
   }
 }
 
-void GgmlBackboneTrainer::set_projector_inputs(const ProjectorGraph& p,
-                                               const TrainingSequence& s) {
+void GgmlBackboneTrainer::set_projector_inputs(const ProjectorGraph& p, const TrainingSequence& s) {
   std::vector<float> features;
   for (const auto& frame : s.frames) features.insert(features.end(), frame->begin(), frame->end());
   ggml_backend_tensor_set(p.features, features.data(), 0, features.size() * sizeof(float));

@@ -212,8 +212,8 @@ void copy_trained_pair(const ImitationRunOptions& o) {
 
 // A rerun trains, or finishes, the run its directory holds: with the projector trained or not,
 // as the last command that trained it said (recipe.json; an entry from before the field: not).
-void check_same_projector_training(const nlohmann::json& invocations,
-                                   const ImitationRunOptions& o, const std::string& recipe_path) {
+void check_same_projector_training(const nlohmann::json& invocations, const ImitationRunOptions& o,
+                                   const std::string& recipe_path) {
   if (invocations.empty()) return;
   const nlohmann::json& last = invocations.back();
   const bool trained = last.contains("train_projector") && last["train_projector"].is_boolean() &&
