@@ -139,28 +139,40 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
       std::vector<std::vector<float>> memory;
       if (t > 0) {
         const auto memory_at = driver::memory_steps(t, options_.memory_frames);
-        std::vector<std::vector<float>> blocks, row_ids;
+        std::vector<const std::vector<float>*> embeddings;
+        std::vector<std::vector<float>> row_ids;
         std::vector<const prune::CellVoxels*> cells;
         for (size_t f = 0; f < memory_at.size(); ++f) {
-          blocks.push_back(embedding_at(episode, memory_at[f]));
+          const auto& e = embedding_at(episode, memory_at[f]);
+          if (e.size() != static_cast<size_t>(tokens_per_frame_) * dim)
+            throw Error("train: episode " + std::to_string(episode.episode_id) + " step " +
+                        std::to_string(memory_at[f]) + ": an embedding of " +
+                        std::to_string(e.size()) + " floats, expected " +
+                        std::to_string(tokens_per_frame_) + " tokens x " + std::to_string(dim));
+          embeddings.push_back(&e);
           const RecordedStep& m = steps[static_cast<size_t>(memory_at[f])];
           cells.push_back(m.has_cells ? &m.cells : nullptr);
-          // One-float rows naming (memory frame, token): the same pruning says which rows stay.
           std::vector<float> ids(static_cast<size_t>(tokens_per_frame_));
           for (int r = 0; r < tokens_per_frame_; ++r)
             ids[static_cast<size_t>(r)] = static_cast<float>(f * tokens_per_frame_ + r);
           row_ids.push_back(std::move(ids));
         }
-        memory = prune::prune_memory_blocks(memory_at, blocks, cells, grid_, dim, options_.prune,
-                                            nullptr);
-        if (tower_features_)
-          for (const auto& kept : prune::prune_memory_blocks(memory_at, row_ids, cells, grid_, 1,
-                                                             options_.prune, nullptr))
-            for (float id : kept) {
-              const int row = static_cast<int>(id);
-              sources.add(features_at(episode, memory_at[row / tokens_per_frame_]),
-                          row % tokens_per_frame_);
-            }
+        // The driver's pruning, run on one-float rows naming (memory frame, token): the kept
+        // names give the kept rows and, for the projector's training, their sources.
+        for (const auto& kept : prune::prune_memory_blocks(memory_at, row_ids, cells, grid_, 1,
+                                                           options_.prune, nullptr)) {
+          std::vector<float> block;
+          for (float id : kept) {
+            const int row = static_cast<int>(id);
+            const size_t f = static_cast<size_t>(row / tokens_per_frame_);
+            const size_t token = static_cast<size_t>(row % tokens_per_frame_);
+            const auto first = embeddings[f]->begin() + static_cast<std::ptrdiff_t>(token * dim);
+            block.insert(block.end(), first, first + static_cast<std::ptrdiff_t>(dim));
+            if (tower_features_)
+              sources.add(features_at(episode, memory_at[f]), static_cast<int>(token));
+          }
+          memory.push_back(std::move(block));
+        }
       }
       if (tower_features_) sources.add_frame(features_at(episode, t));
       pending_end = false;
