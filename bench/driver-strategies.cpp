@@ -35,7 +35,7 @@ struct Totals {
          wait_ms = 0, background_ms = 0;
   int steps = 0, generations = 0, decode_steps = 0, prefill_tokens = 0, encodings = 0, redone = 0;
   long tokens_in = 0, tokens_kept = 0;
-  size_t peak_cache = 0;
+  size_t peak_driver_memory = 0;
   std::vector<double> window_start_ms, within_window_ms;  // time to action per call
   std::vector<double> calls() const {
     std::vector<double> all = window_start_ms;
@@ -79,7 +79,9 @@ Totals replay(edgevln::Driver& driver, const edgevln::eval::FrameDirectory& fram
       t.call_results.back().features.clear();
     }
     const auto m = driver.memory();
-    t.peak_cache = std::max(t.peak_cache, m.cached_embedding_bytes + m.cached_image_bytes);
+    t.peak_driver_memory =
+        std::max(t.peak_driver_memory, m.cached_embedding_bytes + m.cached_image_bytes +
+                                           m.redo_log_bytes + m.prefix_rows_bytes);
     std::this_thread::sleep_for(action_period);  // the robot executes the action
   }
   driver.pause_background();  // a job for a window the replay never reaches is not waited for
@@ -92,7 +94,7 @@ void print(const std::string& name, const Totals& t) {
       "%-9s time to action p50/p95/max ms: all calls %s | window starts %s | within windows %s\n"
       "%-9s compute %.1f ms/step (foreground %.1f, background %.1f, waited %.1f, redo %.1f) "
       "vision %.1f prefill %.1f decode %.1f | %d gen, %d redone, %d encodings, %.2f decode "
-      "steps/gen, %.1f prefill tokens/gen, cache %.1f MB, pruned %.1f %%\n",
+      "steps/gen, %.1f prefill tokens/gen, driver memory %.1f MB, pruned %.1f %%\n",
       name.c_str(), edgevln::telemetry::latency_summary(t.calls()).c_str(),
       edgevln::telemetry::latency_summary(t.window_start_ms).c_str(),
       edgevln::telemetry::latency_summary(t.within_window_ms).c_str(), "", t.compute_ms / t.steps,
@@ -100,7 +102,7 @@ void print(const std::string& name, const Totals& t) {
       t.vision_ms / t.steps, t.prefill_ms / t.steps, t.decode_ms / t.steps, t.generations, t.redone,
       t.encodings, static_cast<double>(t.decode_steps) / t.generations,
       static_cast<double>(t.prefill_tokens) / t.generations,
-      static_cast<double>(t.peak_cache) / 1e6,
+      static_cast<double>(t.peak_driver_memory) / 1e6,
       t.tokens_in ? 100.0 * static_cast<double>(t.tokens_in - t.tokens_kept) /
                         static_cast<double>(t.tokens_in)
                   : 0.0);

@@ -101,15 +101,20 @@ class VisionEncoder {
   virtual int image_size() const = 0;
   virtual int tokens_per_frame() const = 0;
   virtual int embedding_dim() const = 0;
-  virtual int tower_width() const = 0;  // the tower's hidden size (SigLIP-so400m: 1152)
+  virtual int tower_width() const = 0;    // the tower's hidden size (SigLIP-so400m: 1152)
+  virtual int feature_layer() const = 0;  // tower layers run; the projector reads the last one's
   // An RGB image of any size -> tokens_per_frame() x embedding_dim() floats, row-major. With
   // `tower_mean`, also the mean over patches of the tower's feature-layer output (before the
-  // projector): tower_width() floats, from the same graph. With `tower_features`, that output
-  // itself, the projector's input: patches x tower_width() floats, patches row-major over the
-  // patch grid (what a trainer of the projector needs).
+  // projector): tower_width() floats, from the same graph. With `tower_features`, the hidden
+  // state entering tower layer `features_layer` (Hugging Face's hidden_states[features_layer]:
+  // 0 = the patch and position embeddings; -1 = the feature layer's, i.e. the tower's output,
+  // the projector's input): patches x tower_width() floats, patches row-major over the patch
+  // grid (what a trainer of the projector and the last tower layers needs). A call that asks
+  // for another layer than the previous one rebuilds the graph once.
   virtual std::vector<float> encode(const Image& image, VisionTiming* timing = nullptr,
                                     std::vector<float>* tower_mean = nullptr,
-                                    std::vector<float>* tower_features = nullptr) = 0;
+                                    std::vector<float>* tower_features = nullptr,
+                                    int features_layer = -1) = 0;
 };
 
 // One piece of an LLM prompt: text (special tokens such as <|im_start|> are parsed) or a
@@ -292,7 +297,8 @@ struct DriverOptions {
   enum class Strategy {
     Faithful,  // StreamVLN's own loop: re-encode memory images, full prefill, token-by-token decode
     Fast,      // cached embeddings, prefix reuse, drafted chunk verified in one batch; same actions
-        // The faithful strategy's cache, bit for bit, at the fast one's time to action: what can be
+
+    // The faithful strategy's cache, bit for bit, at the fast one's time to action: what can be
     // done before a model call is done on a thread of the driver's own while the robot
     // executes its chunk. Memory frames are encoded as they arrive; the next window's prefix
     // (system prompt, instruction, memory frames) is prefilled on the LLM's second sequence
@@ -302,13 +308,13 @@ struct DriverOptions {
     Pipelined,
   };
   Strategy strategy = Strategy::Fast;
-    // Fast and pipelined: a call whose decision margin (StepResult::decision_margin) falls below
+  // Fast and pipelined: a call whose decision margin (StepResult::decision_margin) falls below
   // this bound is redone the way the faithful strategy computes it, so that rounding cannot
   // make the strategies part. Fast: its cache is rebuilt from the window's turns and its answer
   // decoded token by token, and the rest of its window is computed that way. Pipelined: its
-  // cache is the faithful one already, so only the answer is decoded again. Negative: calibrated when the
-  // driver is created, from the measured difference between batched and single-row logits on a
-  // probe turn (options() then holds the bound); each episode raises it to what its redos
+  // cache is the faithful one already, so only the answer is decoded again. Negative: calibrated
+  // when the driver is created, from the measured difference between batched and single-row logits
+  // on a probe turn (options() then holds the bound); each episode raises it to what its redos
   // measure. 0: never redo.
   float redo_margin = -1.0f;
   int window_steps =
@@ -396,6 +402,9 @@ struct StepResult {
 struct DriverMemory {
   size_t cached_embedding_bytes = 0, cached_image_bytes = 0, frames = 0;
   size_t redo_log_bytes = 0;  // the window's image rows, kept for a faithful redo
+  // Pipelined: the pruned memory rows of the window prefix built in the background (held until
+  // the next one begins).
+  size_t prefix_rows_bytes = 0;
 };
 
 // Drives one episode at a time: observations in, one action per step out (StreamVLN's turn
@@ -420,6 +429,10 @@ class Driver {
   // call without background work. Other strategies: no-ops.
   virtual void pause_background() = 0;
   virtual void resume_background() = 0;
+  // Pipelined strategy: returns once the background work queued so far is done, as it would be
+  // behind a chunk that takes the robot long enough (tests, and benches of the best case); while
+  // pause_background() holds, once no job runs, the queued ones left. Other strategies: a no-op.
+  virtual void finish_background() = 0;
 };
 
 }  // namespace edgevln

@@ -139,9 +139,12 @@ RepeatMeasurement measure_replay(Driver& driver, const eval::FrameDirectory& fra
   for (const auto& f : m.weights_before)
     m.weights_after.push_back(telemetry::file_residency(f.path));
   m.detail["latency"] = summary;
-  m.detail["driver_memory"] = {{"frames", driver.memory().frames},
-                               {"cached_embedding_bytes", driver.memory().cached_embedding_bytes},
-                               {"cached_image_bytes", driver.memory().cached_image_bytes}};
+  const DriverMemory held = driver.memory();
+  m.detail["driver_memory"] = {{"frames", held.frames},
+                               {"cached_embedding_bytes", held.cached_embedding_bytes},
+                               {"cached_image_bytes", held.cached_image_bytes},
+                               {"redo_log_bytes", held.redo_log_bytes},
+                               {"prefix_rows_bytes", held.prefix_rows_bytes}};
   m.detail["steps"] = steps;
 
   if (run) {

@@ -14,11 +14,14 @@ void add_train_backbone_command(CLI::App& app) {
   cmd->add_option("--init", o->init_llm, "initial LLM GGUF (edgevln synth)")->required();
   cmd->add_option("--vision", o->vision,
                   "vision GGUF: its tower stays frozen, its projector too unless "
-                  "--train-projector")
+                  "--train-projector (and its last layers unless --train-tower-layers)")
       ->required();
   cmd->add_flag("--train-projector", o->train_projector,
                 "train the vision projector with the LLM, from the LLM's loss (each round then "
                 "writes its vision.gguf beside its llm.gguf)");
+  cmd->add_option("--train-tower-layers", o->train_tower_layers,
+                  "with --train-projector: the last tower layers that train too")
+      ->capture_default_str();
   cmd->add_option("--episodes", o->episodes_path, "train split episodes .json(.gz)")->required();
   cmd->add_option("--val", o->val_path, "held-out episodes evaluated after each round");
   cmd->add_option("--val-count", o->val_count, "held-out episodes per evaluation")

@@ -29,6 +29,7 @@ double BackgroundWorker::pause() {
   const auto start = Clock::now();
   std::unique_lock<std::mutex> lock(mutex_);
   ++pauses_;
+  changed_.notify_all();  // a wait_until_idle() need not wait for the queued jobs any more
   changed_.wait(lock, [this] { return !running_; });
   return ms_since(start);
 }
@@ -39,6 +40,11 @@ void BackgroundWorker::resume() {
     if (pauses_ > 0) --pauses_;
   }
   changed_.notify_all();
+}
+
+void BackgroundWorker::wait_until_idle() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [this] { return !running_ && (jobs_.empty() || pauses_ > 0); });
 }
 
 void BackgroundWorker::drop_queued() {

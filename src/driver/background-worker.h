@@ -27,6 +27,8 @@ class BackgroundWorker {
   // Milliseconds spent waiting for the running job. Pauses nest: each needs its resume().
   double pause();
   void resume();
+  // Returns once no job runs and none is queued (or a pause holds the queued ones back).
+  void wait_until_idle();
   // Whether a pause is waiting or in force: a running job's cue to stop at its next piece.
   bool pause_requested() const { return pauses_ > 0; }
   void drop_queued();

@@ -72,6 +72,9 @@ class StreamVlnDriver final : public Driver {
   void resume_background() override {
     if (worker_) worker_->resume();
   }
+  void finish_background() override {
+    if (worker_) worker_->wait_until_idle();
+  }
 
  private:
   bool fast() const { return options_.strategy != DriverOptions::Strategy::Faithful; }
@@ -223,6 +226,7 @@ DriverMemory StreamVlnDriver::memory() const {
   std::lock_guard<std::mutex> lock(frames_mutex_);
   DriverMemory m = frames_.memory();
   m.redo_log_bytes = replay_.bytes();
+  m.prefix_rows_bytes = next_prefix_.row_bytes();
   return m;
 }
 

@@ -6,6 +6,20 @@
 
 namespace edgevln::driver {
 
+void WindowPrefix::clear() {
+  sequence_ = -1;
+  emptied_ = false;
+  opening_.clear();
+  opening_done_ = false;
+  steps_.clear();
+  run_ends_.clear();
+  runs_pruned_ = 0;
+  rows_ = {};
+  row_bytes_ = 0;
+  row_floats_done_ = 0;
+  prune_ = {};
+}
+
 void WindowPrefix::begin(int sequence, std::vector<int32_t> opening, std::vector<int> memory_steps,
                          std::vector<size_t> run_ends) {
   clear();
@@ -14,8 +28,6 @@ void WindowPrefix::begin(int sequence, std::vector<int32_t> opening, std::vector
   steps_ = std::move(memory_steps);
   run_ends_ = std::move(run_ends);
 }
-
-
 
 int WindowPrefix::extend(LanguageModel& llm, int arrived_before, const RunRows& rows_of,
                          const std::function<bool()>& yield) {
@@ -58,6 +70,7 @@ int WindowPrefix::extend(LanguageModel& llm, int arrived_before, const RunRows& 
           throw Error("driver: a run of memory frames gave " + std::to_string(rows.size()) +
                       " floats, not rows of " + std::to_string(dim));
         rows_.insert(rows_.end(), rows.begin(), rows.end());
+        row_bytes_ = rows_.size() * sizeof(float);
         prune::add_stats(prune_, stats);
         ++runs_pruned_;
       }

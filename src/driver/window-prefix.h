@@ -12,6 +12,7 @@
 
 #include <edgevln/edgevln.h>
 
+#include <atomic>
 #include <functional>
 #include <vector>
 
@@ -27,7 +28,7 @@ class WindowPrefix {
   // sequence is emptied by the first extend().
   void begin(int sequence, std::vector<int32_t> opening, std::vector<int> memory_steps,
              std::vector<size_t> run_ends);
-  void clear() { *this = WindowPrefix(); }
+  void clear();
   bool empty() const { return sequence_ < 0; }
   bool is_for(const std::vector<int32_t>& opening, const std::vector<int>& memory_steps) const {
     return !empty() && opening == opening_ && memory_steps == steps_;
@@ -42,6 +43,8 @@ class WindowPrefix {
   int sequence() const { return sequence_; }
 
   const PruneStats& prune() const { return prune_; }
+  // The bytes of the pruned memory rows held; safe to read while another thread extends.
+  size_t row_bytes() const { return row_bytes_; }
 
  private:
   int sequence_ = -1;
@@ -52,7 +55,8 @@ class WindowPrefix {
   std::vector<size_t> run_ends_;
   size_t runs_pruned_ = 0;  // runs whose rows are in rows_
   std::vector<float> rows_;
-  size_t row_floats_done_ = 0;  // of rows_, in the cache
+  std::atomic<size_t> row_bytes_{0};  // rows_'s, for a reader on another thread
+  size_t row_floats_done_ = 0;        // of rows_, in the cache
   PruneStats prune_;
 };
 

@@ -50,23 +50,41 @@ LabelRows label_rows(const TrainingSequence& s, int keyframe_weight) {
   return rows;
 }
 
-// The projector's vision file, checked against the LLM it feeds; null when none trains.
+// The projector's vision file, checked against the LLM it feeds and the tower layers asked
+// for; null when none trains.
 std::unique_ptr<VisionWeights> projector_weights(const TrainerOptions& o,
                                                  const std::string& init_gguf,
                                                  const model::LlmConfig& llm) {
-  if (o.projector_vision.empty()) return nullptr;
+  if (o.projector_vision.empty()) {
+    if (o.tower_layers != 0)
+      throw Error("trainer: tower_layers " + std::to_string(o.tower_layers) +
+                  " without projector_vision: the tower trains only with the projector");
+    return nullptr;
+  }
   model::GgufFile file(o.projector_vision);
   auto weights = std::make_unique<VisionWeights>(file);
   const std::string mismatch = model::backbone_pair_mismatch(
       init_gguf, llm.n_embd, o.projector_vision, weights->config().projection_dim);
   if (!mismatch.empty()) throw Error("trainer: " + mismatch);
+  const auto feature_layer = static_cast<int>(weights->config().feature_layer);
+  if (o.tower_layers < 0 || o.tower_layers > feature_layer)
+    throw Error("trainer: tower_layers " + std::to_string(o.tower_layers) + ", expected 0.." +
+                std::to_string(feature_layer) + " (the tower layers " + o.projector_vision +
+                " runs, edgevln.vision.feature_layer)");
   return weights;
 }
 
-std::vector<ggml_tensor*> trained_tensors(const LlmWeights& llm, const VisionWeights* vision) {
+// The tower layer whose input the sequences' frames hold: the first one that trains.
+uint32_t first_trained_layer(const VisionWeights& vision, int tower_layers) {
+  return vision.config().feature_layer - static_cast<uint32_t>(tower_layers);
+}
+
+std::vector<ggml_tensor*> trained_tensors(const LlmWeights& llm, const VisionWeights* vision,
+                                          int tower_layers) {
   std::vector<ggml_tensor*> all = llm.tensors();
   if (vision)
-    for (ggml_tensor* t : vision->projector()) all.push_back(t);
+    for (ggml_tensor* t : vision->end_from(first_trained_layer(*vision, tower_layers)))
+      all.push_back(t);
   return all;
 }
 
@@ -132,7 +150,8 @@ GgmlBackboneTrainer::GgmlBackboneTrainer(const std::string& init_gguf,
       init_(init_gguf),
       weights_(init_),
       projector_(projector_weights(options, init_gguf, weights_.config())),
-      optimizer_(trained_tensors(weights_, projector_.get()), options.optimizer),
+      optimizer_(trained_tensors(weights_, projector_.get(), options.tower_layers),
+                 options.optimizer),
       cpu_(options.threads, 2, init_gguf) {
   if (projector_)
     pooling_ = vision::bilinear_pooling_weights(static_cast<int>(projector_->config().patch_grid()),
@@ -258,7 +277,7 @@ void GgmlBackboneTrainer::accumulate_projector(const ProjectorGraph& p, const Se
   ggml_backend_tensor_set(p.upstream, upstream.data(), 0, upstream.size() * sizeof(float));
   ggml_graph_reset(p.graph);
   cpu_.compute(p.graph);
-  for (ggml_tensor* w : projector_->projector())
+  for (ggml_tensor* w : p.trained)
     optimizer_.state_of(w).add_all(f32_data(ggml_graph_get_grad(p.graph, w)));
 }
 
@@ -268,7 +287,9 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
   if (projector_) {
     const model::VisionConfig& vc = projector_->config();
     check_image_sources(s, static_cast<size_t>(vc.patch_grid() * vc.patch_grid() * vc.width),
-                        static_cast<int>(vc.tokens_per_frame()), where);
+                        static_cast<int>(vc.tokens_per_frame()),
+                        static_cast<int>(first_trained_layer(*projector_, options_.tower_layers)),
+                        where);
   }
   const bool projected = projector_ && !s.frames.empty();
   const LabelRows label = label_rows(s, options_.keyframe_weight);
@@ -284,7 +305,8 @@ PassResult GgmlBackboneTrainer::run(const TrainingSequence& s, const std::string
   try {
     std::vector<float> image_rows;
     if (projected) {
-      p = build_projector_graph(*projector_, static_cast<int>(s.frames.size()), backward);
+      p = build_projector_graph(*projector_, static_cast<int>(s.frames.size()), backward,
+                                first_trained_layer(*projector_, options_.tower_layers));
       cpu_.allocate(1, p.graph,
                     "the projector graph of " + std::to_string(s.frames.size()) + " frames");
       image_rows = project(p, s);
@@ -446,7 +468,7 @@ std::vector<float> GgmlBackboneTrainer::gradient(const TrainingSequence& sequenc
 }
 
 ggml_tensor* GgmlBackboneTrainer::find_trained(const std::string& name) const {
-  if (projector_ && name.rfind("mm.", 0) == 0) return projector_->find(name);
+  if (projector_ && VisionWeights::holds(name)) return projector_->find(name);
   return weights_.find(name);
 }
 
@@ -464,10 +486,6 @@ void GgmlBackboneTrainer::save_checkpoint(const std::string& path) const {
 }
 
 void GgmlBackboneTrainer::load_checkpoint(const std::string& path) {
-  if (!projector_ && model::GgufFile(path).find_tensor("mm.0.weight"))
-    throw Error(path +
-                ": checkpoint of a run that trains the projector with the LLM; this "
-                "trainer keeps the image rows fixed (TrainerOptions::projector_vision)");
   const TrainingCounters loaded = train::load_checkpoint(path, optimizer_);
   if (loaded.seed != options_.seed)
     throw Error(path + ": checkpoint of a run with seed " + std::to_string(loaded.seed) +
@@ -483,8 +501,12 @@ void GgmlBackboneTrainer::export_gguf(const std::string& path, const ExportOptio
 void GgmlBackboneTrainer::export_vision_gguf(const std::string& path) const {
   if (!projector_)
     throw Error(path + ": this trainer trains no projector (TrainerOptions::projector_vision)");
+  const std::string trained =
+      options_.tower_layers == 0
+          ? "projector"
+          : "projector and last " + std::to_string(options_.tower_layers) + " tower layers";
   export_vision(options_.projector_vision, *projector_, path,
-                "projector trained with the LLM " + init_.path() + ", optimizer step " +
+                trained + " trained with the LLM " + init_.path() + ", optimizer step " +
                     std::to_string(optimizer_.steps()));
 }
 

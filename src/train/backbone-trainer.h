@@ -1,8 +1,8 @@
-// Imitation training of the backbone's Qwen2 LLM (and, as an option, the vision projector with
-// it; the tower stays frozen): the forward
+// Imitation training of the backbone's Qwen2 LLM (and, as an option, the vision projector and
+// the last tower layers with it): the forward
 // of src/train/training-graph.h on ggml's CPU backend, its ggml backward, AdamW on the host,
 // resumable checkpoints and export to an LLM GGUF that LanguageModel loads (and, with the
-// projector, a vision GGUF that VisionEncoder loads).
+// vision side, a vision GGUF that VisionEncoder loads).
 //
 //   auto trainer = BackboneTrainer::create("llm.gguf", options);
 //   for (int e = 0; e < epochs; ++e) trainer->train_epoch(train_set, progress);
@@ -34,11 +34,15 @@ struct TrainerOptions {
   // Each keyframe label (TrainingSequence::keyframes) counts this many times in the training
   // loss (keyframe-focused behaviour cloning); 1 = every label alike. Statistics are unweighted.
   int keyframe_weight = 1;
-  // A vision GGUF whose projector trains with the LLM, from the LLM's loss (its tower stays
-  // frozen): each sequence's image rows are then computed from its frames' tower output
+  // A vision GGUF whose projector trains with the LLM, from the LLM's loss: each sequence's
+  // image rows are then computed from its frames' recorded tower states
   // (TrainingSequence::frames, image_sources) with the projector as it stands, and the rows'
   // gradients flow back through the pooling into the projector. Empty: the rows are fixed.
   std::string projector_vision;
+  // With projector_vision: the last tower layers that train too (0: the tower stays frozen).
+  // The sequences' frames must then hold the hidden state entering the first of them
+  // (TrainingSequence::frames_layer = feature_layer - tower_layers).
+  int tower_layers = 0;
 };
 
 struct EpochStats {
@@ -94,7 +98,7 @@ class BackboneTrainer {
   // gradient checks); needs no gradient pending and leaves none.
   virtual std::vector<float> gradient(const TrainingSequence& sequence, const std::string& tensor,
                                       const std::vector<int64_t>& indices) = 0;
-  // Any trained tensor: the LLM's, and the projector's when it trains.
+  // Any trained tensor: the LLM's, and the vision file's when it trains.
   virtual float& weight(const std::string& tensor, int64_t index) = 0;
 
   // The learning rate of the steps to come (default: constant). Not saved in checkpoints.
@@ -104,8 +108,8 @@ class BackboneTrainer {
   virtual void save_checkpoint(const std::string& path) const = 0;
   virtual void load_checkpoint(const std::string& path) = 0;
   virtual void export_gguf(const std::string& path, const ExportOptions& options = {}) const = 0;
-  // The projector's vision file with the trained projector (TrainerOptions::projector_vision;
-  // throws when the trainer has none).
+  // The projector's vision file with the trained projector and tower layers
+  // (TrainerOptions::projector_vision; throws when the trainer has none).
   virtual void export_vision_gguf(const std::string& path) const = 0;
 };
 

@@ -3,7 +3,9 @@
 #include <edgevln/edgevln.h>
 
 #include <cstring>
+#include <set>
 
+#include "common/strings.h"
 #include "gguf.h"
 #include "model/gguf-file.h"
 #include "model/gguf-writer.h"
@@ -98,7 +100,17 @@ TrainingCounters load_checkpoint(const std::string& path, AdamW& optimizer, cons
       read_extras[name] =
           gguf_get_val_f64(file.raw(), find_key(file, key.c_str(), GGUF_TYPE_FLOAT64, "an f64"));
     }
-  // Check every tensor before changing anything: a bad file leaves the trainer as it was.
+  // Check every tensor before changing anything: a bad file leaves the trainer as it was. A
+  // checkpoint that trains more than this optimizer (another setting of what trains) is refused,
+  // as is one that trains less (a tensor missing).
+  std::set<std::string> trained;
+  for (const auto& p : optimizer.parameters()) trained.insert(p.weight->name);
+  for (const model::TensorInfo& t : file.tensors()) {
+    const bool moment = ends_with(t.name, ".adam_m") || ends_with(t.name, ".adam_v");
+    if (!moment && !trained.count(t.name))
+      throw Error(path + ": checkpoint of a run that trains '" + t.name +
+                  "', which this trainer does not train (another setting of what trains)");
+  }
   std::vector<const model::TensorInfo*> infos;
   for (const auto& p : optimizer.parameters()) {
     const std::vector<int64_t> shape(p.weight->ne, p.weight->ne + ggml_n_dims(p.weight));

@@ -57,7 +57,8 @@ std::vector<TrainingSequence> free_space_sequences(const std::vector<eval::Episo
       scene->renderer.render(state, camera, &rgb, &depth);
       std::vector<float> features;
       auto rows =
-          vision.encode(rgb, nullptr, nullptr, builder.tower_features() ? &features : nullptr);
+          vision.encode(rgb, nullptr, nullptr, builder.tower_features() ? &features : nullptr,
+                        builder.features_layer());
       out.push_back(builder.frame_turn(
           std::move(rows), free_space_action(depth, camera, options.free_ahead_m),
           builder.tower_features() ? std::make_shared<const std::vector<float>>(std::move(features))

@@ -156,6 +156,7 @@ nlohmann::json invocation_json(const ImitationRunOptions& o, const Progress& res
       {"init", o.init_llm},
       {"vision", o.vision},
       {"train_projector", o.train_projector},
+      {"train_tower_layers", o.train_tower_layers},
       {"episodes", o.episodes_path},
       {"val", o.val_path},
       {"val_count", o.val_count},
@@ -210,8 +211,9 @@ void copy_trained_pair(const ImitationRunOptions& o) {
   copy_file_atomic(round_vision(o, o.rounds - 1), (fs::path(o.out_dir) / "vision.gguf").string());
 }
 
-// A rerun trains, or finishes, the run its directory holds: with the projector trained or not,
-// as the last command that trained it said (recipe.json; an entry from before the field: not).
+// A rerun trains, or finishes, the run its directory holds: with the projector and tower
+// layers trained or not, as the last command that trained it said (recipe.json; an entry from
+// before a field: not trained).
 void check_same_projector_training(const nlohmann::json& invocations, const ImitationRunOptions& o,
                                    const std::string& recipe_path) {
   if (invocations.empty()) return;
@@ -222,6 +224,14 @@ void check_same_projector_training(const nlohmann::json& invocations, const Imit
     throw Error(recipe_path + ": the run in " + o.out_dir + " was trained " +
                 (trained ? "with" : "without") + " --train-projector; rerun it " +
                 (trained ? "with" : "without") + " the flag, or start another --out");
+  const int layers =
+      last.contains("train_tower_layers") && last["train_tower_layers"].is_number_integer()
+          ? last["train_tower_layers"].get<int>()
+          : 0;
+  if (layers != o.train_tower_layers)
+    throw Error(recipe_path + ": the run in " + o.out_dir +
+                " was trained with --train-tower-layers " + std::to_string(layers) +
+                "; rerun it with that, or start another --out");
 }
 
 void write_recipe(const std::string& path, const nlohmann::json& invocations) {
@@ -238,6 +248,11 @@ int run_imitation(const ImitationRunOptions& o) {
   if (o.accumulate < 1 || o.warmup_steps < 0)
     throw Error("train-backbone: --accumulate must be >= 1 and --warmup-steps >= 0");
   sim::check_tolerance_turns(o.expert_tolerance, "train-backbone: --expert-tolerance");
+  if (o.train_tower_layers < 0 || (o.train_tower_layers > 0 && !o.train_projector))
+    throw Error("train-backbone: --train-tower-layers " + std::to_string(o.train_tower_layers) +
+                (o.train_tower_layers < 0 ? ", expected >= 0"
+                                          : " needs --train-projector: the tower trains only "
+                                            "with the projector"));
   for (size_t i = 0; i < o.expert_takeover.size(); ++i)
     if (!(o.expert_takeover[i] >= 0.0 && o.expert_takeover[i] <= 1.0))
       throw Error("train-backbone: --expert-takeover value " + std::to_string(i + 1) + " (round " +
@@ -276,8 +291,14 @@ int run_imitation(const ImitationRunOptions& o) {
                                     o.vision, static_cast<uint32_t>(vision->embedding_dim()));
   if (!mismatch.empty()) throw Error(mismatch);
   const DriverOptions driver_options = reference_driver_options();
-  const WindowSequenceBuilder builder(*init_llm, driver_options, vision->tokens_per_frame(),
-                                      o.train_projector);
+  if (o.train_tower_layers > vision->feature_layer())
+    throw Error("train-backbone: --train-tower-layers " + std::to_string(o.train_tower_layers) +
+                ", expected 0.." + std::to_string(vision->feature_layer()) + " (the tower layers " +
+                o.vision + " runs)");
+  // With the vision side trained, each frame's hidden state entering the first trained layer.
+  const WindowSequenceBuilder builder(
+      *init_llm, driver_options, vision->tokens_per_frame(),
+      o.train_projector ? vision->feature_layer() - o.train_tower_layers : -1);
 
   TrainerOptions topt;
   topt.optimizer.learning_rate = o.learning_rate;
@@ -288,6 +309,7 @@ int run_imitation(const ImitationRunOptions& o) {
   topt.candidates = builder.candidate_tokens();
   topt.keyframe_weight = o.keyframe_weight;
   if (o.train_projector) topt.projector_vision = o.vision;
+  topt.tower_layers = o.train_tower_layers;
   auto trainer = BackboneTrainer::create(o.init_llm, topt);
   // An epoch saves its checkpoint, then state.json: a command killed between the two left a
   // checkpoint one epoch ahead (with no state.json at all after the first epoch).

@@ -23,9 +23,11 @@ namespace edgevln::train {
 
 struct ImitationRunOptions {
   std::string init_llm, vision;  // `edgevln synth` output: the initial LLM and the vision
-  // Train the vision file's projector with the LLM (TrainerOptions::projector_vision); the
-  // tower stays frozen. Each round writes round-K/vision.gguf, which its driver runs.
+  // Train the vision file's projector with the LLM (TrainerOptions::projector_vision), and the
+  // last train_tower_layers tower layers with it (TrainerOptions::tower_layers; 0: the tower
+  // stays frozen). Each round writes round-K/vision.gguf, which its driver runs.
   bool train_projector = false;
+  int train_tower_layers = 0;
   std::string episodes_path;  // train split
   std::string val_path;       // held-out split evaluated after each round; empty: none
   int val_count = 100;

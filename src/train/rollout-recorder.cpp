@@ -8,12 +8,12 @@ namespace edgevln::train {
 
 RolloutRecorder::RolloutRecorder(VisionEncoder& vision, Driver* student,
                                  const DriverOptions& options, const ExpertOptions& expert,
-                                 bool tower_features)
+                                 int features_layer)
     : vision_(vision),
       student_(student),
       chunk_actions_(options.max_chunk_actions),
       expert_options_(expert),
-      tower_features_(tower_features),
+      features_layer_(features_layer),
       schedule_{options.window_steps, options.memory_frames,
                 options.constrain_to_actions ? options.max_chunk_actions : 0},
       prune_(options.prune),
@@ -36,6 +36,7 @@ void RolloutRecorder::reset(const eval::EpisodeContext& context) {
   episode_ = {};
   episode_.episode_id = context.episode.episode_id;
   episode_.instruction = context.episode.instruction_text;
+  episode_.features_layer = features_layer_;
   const uint64_t seed =
       expert_options_.seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(episode_.episode_id));
   takeover_draws_ = sim::Rng(seed);
@@ -79,9 +80,10 @@ Action RolloutRecorder::act(const Observation& observation) {
   const bool memory_candidate = driver::may_become_memory(step, step, schedule_);
   if (record.call || memory_candidate) {
     std::vector<float> features;
-    record.embedding =
-        vision_.encode(observation.rgb, nullptr, nullptr, tower_features_ ? &features : nullptr);
-    if (tower_features_)
+    const bool keep = features_layer_ >= 0;
+    record.embedding = vision_.encode(observation.rgb, nullptr, nullptr, keep ? &features : nullptr,
+                                      features_layer_);
+    if (keep)
       record.tower_features = std::make_shared<const std::vector<float>>(std::move(features));
   }
   if (memory_candidate && prune_.enabled && observation.has_depth && observation.has_pose) {

@@ -28,7 +28,8 @@ struct RecordedStep {
   bool by_expert = false;  // the expert acted (imitation, or after it took over)
   std::vector<Action> chunk;
   std::vector<float> embedding;  // tokens x dim, for call frames and possible memory frames
-  // The same frames' tower output (patches x tower width), when the recorder keeps it.
+  // The same frames' hidden state entering tower layer RecordedEpisode::features_layer
+  // (patches x tower width), when the recorder keeps it.
   std::shared_ptr<const std::vector<float>> tower_features;
   bool has_cells = false;
   prune::CellVoxels cells;
@@ -38,8 +39,9 @@ struct RecordedEpisode {
   int64_t episode_id = 0;
   std::string instruction;
   std::vector<RecordedStep> steps;
-  int takeover_step = -1;  // where the expert took over from the driver; -1: it did not
-  int noisy_steps = 0;     // expert steps that executed another action than its label
+  int takeover_step = -1;   // where the expert took over from the driver; -1: it did not
+  int noisy_steps = 0;      // expert steps that executed another action than its label
+  int features_layer = -1;  // whose input the steps' tower_features hold; -1: none kept
 };
 
 struct ExpertOptions {
@@ -64,10 +66,15 @@ class RolloutRecorder final : public eval::Agent {
  public:
   // `student` null: the expert acts, in chunks of options.max_chunk_actions. Otherwise the
   // driver acts and is reset per episode. `options` are the driver's: which frames it encodes
-  // (window, memory, longest chunk) and how it prunes. `tower_features`: keep each encoded
-  // frame's tower output too (a projector trained with the LLM computes its rows from it).
+  // (window, memory, longest chunk) and how it prunes. `features_layer` >= 0: keep each
+  // encoded frame's hidden state entering that tower layer too (VisionEncoder::encode's
+  // features_layer; the feature layer for the tower output), from which a trainer of the
+  // projector and the last tower layers computes its rows.
   RolloutRecorder(VisionEncoder& vision, Driver* student, const DriverOptions& options,
-                  const ExpertOptions& expert = {}, bool tower_features = false);
+                  const ExpertOptions& expert = {}, int features_layer = -1);
+  // A layer, not a flag: `true` would name layer 1.
+  RolloutRecorder(VisionEncoder&, Driver*, const DriverOptions&, const ExpertOptions&,
+                  bool) = delete;
 
   void reset(const eval::EpisodeContext& context) override;
   Action act(const Observation& observation) override;
@@ -83,7 +90,7 @@ class RolloutRecorder final : public eval::Agent {
   Driver* student_;
   int chunk_actions_;
   ExpertOptions expert_options_;
-  bool tower_features_;
+  int features_layer_;
   sim::Rng takeover_draws_{0};  // this episode's takeover draws
   sim::Rng noise_draws_{0};     // and its noise's, a stream of its own
   driver::WindowSchedule schedule_;

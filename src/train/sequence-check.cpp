@@ -59,7 +59,7 @@ void check_sequence(const TrainingSequence& s, const model::LlmConfig& config,
 }
 
 void check_image_sources(const TrainingSequence& s, size_t features_per_frame, int tokens_per_frame,
-                         const std::string& where) {
+                         int frames_layer, const std::string& where) {
   const auto image_positions =
       static_cast<size_t>(std::count(s.tokens.begin(), s.tokens.end(), -1));
   if (s.image_sources.size() != image_positions)
@@ -67,6 +67,11 @@ void check_image_sources(const TrainingSequence& s, size_t features_per_frame, i
                 std::to_string(image_positions) +
                 " image positions, expected one per image position (the projector is trained, "
                 "so the rows are computed from the frames' tower output)");
+  if (!s.frames.empty() && s.frames_layer != frames_layer)
+    throw Error(where + ": frames_layer " + std::to_string(s.frames_layer) + ", expected " +
+                std::to_string(frames_layer) +
+                " (the frames must hold the hidden state entering the first tower layer that "
+                "trains: the feature layer less TrainerOptions::tower_layers)");
   for (size_t f = 0; f < s.frames.size(); ++f)
     if (!s.frames[f] || s.frames[f]->size() != features_per_frame)
       throw Error(where + ": frames[" + std::to_string(f) + "] holds " +

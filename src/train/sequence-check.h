@@ -16,9 +16,10 @@ void check_sequence(const TrainingSequence& sequence, const model::LlmConfig& co
                     const std::vector<int32_t>& candidates, const std::string& where);
 
 // The sources of a sequence's image rows (TrainingSequence::frames, image_sources) for a
-// projector whose frames hold `features_per_frame` floats and pool to `tokens_per_frame` rows.
+// projector whose frames hold `features_per_frame` floats, entering tower layer `frames_layer`,
+// and pool to `tokens_per_frame` rows.
 void check_image_sources(const TrainingSequence& sequence, size_t features_per_frame,
-                         int tokens_per_frame, const std::string& where);
+                         int tokens_per_frame, int frames_layer, const std::string& where);
 
 // Index of `token` in `candidates`, or the token itself when the list is empty.
 int target_column(int32_t token, const std::vector<int32_t>& candidates);

@@ -13,12 +13,14 @@ struct TrainingSequence {
   // Per position: a token id, or -1 where the next row of `image_rows` goes in instead.
   std::vector<int32_t> tokens;
   std::vector<float> image_rows;  // (count of -1 in tokens) x n_embd, in position order
-  // Where each image row comes from, for a trainer that trains the projector (the rows are then
-  // computed from these, with the projector as it stands): the tower output of each frame the
-  // sequence shows (patches x tower width, VisionEncoder::encode's tower_features), and per
-  // image row, in position order, frame index x tokens per frame + its pooled token. Empty: the
-  // image rows are fixed.
+  // Where each image row comes from, for a trainer that trains the projector and perhaps the
+  // last tower layers (the rows are then computed from these, with those as they stand): the
+  // hidden state entering tower layer `frames_layer` of each frame the sequence shows (patches
+  // x tower width, VisionEncoder::encode's tower_features; frames_layer = the feature layer for
+  // the tower output), and per image row, in position order, frame index x tokens per frame +
+  // its pooled token. Empty: the image rows are fixed.
   std::vector<std::shared_ptr<const std::vector<float>>> frames;
+  int frames_layer = -1;
   std::vector<int32_t> image_sources;
   // The logit row of position label_positions[i] is trained towards labels[i] (the token the
   // expert wants next). Positions are increasing.

@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "common/splitmix64.h"
+#include "common/strings.h"
 #include "ggml-cpu.h"
 #include "train/differentiable-ops.h"
 #include "train/projector-graph.h"
@@ -27,11 +28,11 @@ const char* kLayerTensors[] = {"attn_q.weight", "attn_q.bias", "attn_k.weight", 
 VisionWeights::VisionWeights(const model::GgufFile& file)
     : config_(model::read_vision_config(file)),
       tensors_(
-          file,
-          [](const std::string& name) {
-            return name.rfind("v.", 0) == 0 || name.rfind("mm.", 0) == 0;
-          },
-          "vision weights") {}
+          file, [](const std::string& name) { return holds(name); }, "vision weights") {}
+
+bool VisionWeights::holds(const std::string& name) {
+  return starts_with(name, "v.") || starts_with(name, "mm.");
+}
 
 ggml_tensor* VisionWeights::find(const std::string& name) const {
   ggml_tensor* t = tensors_.find(name);
@@ -42,9 +43,21 @@ ggml_tensor* VisionWeights::find(const std::string& name) const {
 std::vector<ggml_tensor*> VisionWeights::tower() const {
   std::vector<ggml_tensor*> used = {find("v.patch_embd.weight"), find("v.patch_embd.bias"),
                                     find("v.position_embd.weight")};
-  for (uint32_t l = 0; l < config_.feature_layer; ++l)
+  for (ggml_tensor* t : layers(0)) used.push_back(t);
+  return used;
+}
+
+std::vector<ggml_tensor*> VisionWeights::layers(uint32_t first) const {
+  std::vector<ggml_tensor*> used;
+  for (uint32_t l = first; l < config_.feature_layer; ++l)
     for (const char* suffix : kLayerTensors)
       used.push_back(find(model::vision_layer_tensor(l, suffix)));
+  return used;
+}
+
+std::vector<ggml_tensor*> VisionWeights::end_from(uint32_t first) const {
+  std::vector<ggml_tensor*> used = layers(first);
+  for (ggml_tensor* t : projector()) used.push_back(t);
   return used;
 }
 
@@ -111,6 +124,35 @@ std::vector<float> cut_patches(const std::vector<float>& planes, const model::Vi
   return out;
 }
 
+ggml_tensor* tower_layer(ggml_context* ctx, const VisionWeights& weights, uint32_t layer,
+                         ggml_tensor* x) {
+  const model::VisionConfig& c = weights.config();
+  const int64_t width = x->ne[0], patches = x->ne[1], f = x->ne[2];
+  const int64_t heads = c.n_head, head_dim = width / heads;
+  auto lw = [&](const char* suffix) {
+    return weights.find(model::vision_layer_tensor(layer, suffix));
+  };
+  auto affine = [&](const char* name, ggml_tensor* in) {
+    return ggml_add(ctx, ggml_mul_mat(ctx, lw((std::string(name) + ".weight").c_str()), in),
+                    lw((std::string(name) + ".bias").c_str()));
+  };
+  const float scale = 1.0f / std::sqrt(static_cast<float>(head_dim));
+  ggml_tensor* h = layer_norm(ctx, x, lw("ln1.weight"), lw("ln1.bias"), c.layer_norm_eps);
+  ggml_tensor* q = ggml_reshape_4d(ctx, affine("attn_q", h), head_dim, heads, patches, f);
+  ggml_tensor* k = ggml_reshape_4d(ctx, affine("attn_k", h), head_dim, heads, patches, f);
+  ggml_tensor* v = ggml_reshape_4d(ctx, affine("attn_v", h), head_dim, heads, patches, f);
+  q = ggml_permute(ctx, q, 0, 2, 1, 3);  // [head_dim, patches, heads, frames]
+  k = ggml_permute(ctx, k, 0, 2, 1, 3);
+  v = permuted(ctx, v, 1, 2, 0, 3);  // [patches, head_dim, heads, frames]
+  ggml_tensor* scores = ggml_soft_max_ext(ctx, ggml_mul_mat(ctx, k, q), nullptr, scale, 0.0f);
+  ggml_tensor* attended = ggml_mul_mat(ctx, v, scores);  // [head_dim, patches, heads, frames]
+  attended = permuted(ctx, attended, 0, 2, 1, 3);
+  attended = ggml_reshape_3d(ctx, attended, width, patches, f);
+  x = ggml_add(ctx, x, affine("attn_out", attended));
+  h = layer_norm(ctx, x, lw("ln2.weight"), lw("ln2.bias"), c.layer_norm_eps);
+  return ggml_add(ctx, x, affine("ffn_down", gelu(ctx, affine("ffn_up", h), c.tower_gelu)));
+}
+
 VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& heads, int frames,
                                bool backward, const std::vector<ggml_tensor*>& trainable) {
   const model::VisionConfig& c = weights.config();
@@ -120,8 +162,7 @@ VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& h
   g.graph = fresh.graph;
   ggml_context* ctx = g.ctx;
   const int64_t p = c.patch_size, grid = c.patch_grid(), patches = grid * grid;
-  const int64_t width = c.width, heads_n = c.n_head, head_dim = width / heads_n;
-  const int64_t tokens = c.tokens_per_frame(), dim = c.projection_dim, f = frames;
+  const int64_t width = c.width, tokens = c.tokens_per_frame(), dim = c.projection_dim, f = frames;
   if (backward)
     for (ggml_tensor* t : trainable) ggml_set_param(t);
 
@@ -136,28 +177,7 @@ VisionGraph build_vision_graph(const VisionWeights& weights, const LabelHeads& h
   ggml_tensor* x = ggml_mul_mat(ctx, kernel, g.patches);  // [width, patches, frames]
   x = ggml_add(ctx, ggml_add(ctx, x, w("v.patch_embd.bias")),
                ggml_reshape_2d(ctx, w("v.position_embd.weight"), width, patches));
-  const float scale = 1.0f / std::sqrt(static_cast<float>(head_dim));
-  for (uint32_t l = 0; l < c.feature_layer; ++l) {
-    auto lw = [&](const char* suffix) { return w(model::vision_layer_tensor(l, suffix)); };
-    auto affine = [&](const char* name, ggml_tensor* in) {
-      return ggml_add(ctx, ggml_mul_mat(ctx, lw((std::string(name) + ".weight").c_str()), in),
-                      lw((std::string(name) + ".bias").c_str()));
-    };
-    ggml_tensor* h = layer_norm(ctx, x, lw("ln1.weight"), lw("ln1.bias"), c.layer_norm_eps);
-    ggml_tensor* q = ggml_reshape_4d(ctx, affine("attn_q", h), head_dim, heads_n, patches, f);
-    ggml_tensor* k = ggml_reshape_4d(ctx, affine("attn_k", h), head_dim, heads_n, patches, f);
-    ggml_tensor* v = ggml_reshape_4d(ctx, affine("attn_v", h), head_dim, heads_n, patches, f);
-    q = ggml_permute(ctx, q, 0, 2, 1, 3);  // [head_dim, patches, heads, frames]
-    k = ggml_permute(ctx, k, 0, 2, 1, 3);
-    v = permuted(ctx, v, 1, 2, 0, 3);  // [patches, head_dim, heads, frames]
-    ggml_tensor* scores = ggml_soft_max_ext(ctx, ggml_mul_mat(ctx, k, q), nullptr, scale, 0.0f);
-    ggml_tensor* attended = ggml_mul_mat(ctx, v, scores);  // [head_dim, patches, heads, frames]
-    attended = permuted(ctx, attended, 0, 2, 1, 3);
-    attended = ggml_reshape_3d(ctx, attended, width, patches, f);
-    x = ggml_add(ctx, x, affine("attn_out", attended));
-    h = layer_norm(ctx, x, lw("ln2.weight"), lw("ln2.bias"), c.layer_norm_eps);
-    x = ggml_add(ctx, x, affine("ffn_down", gelu(ctx, affine("ffn_up", h), c.tower_gelu)));
-  }
+  for (uint32_t l = 0; l < c.feature_layer; ++l) x = tower_layer(ctx, weights, l, x);
   g.pooled = project_and_pool(ctx, weights, x, g.pooling);  // [dim, tokens, f]
   ggml_set_name(g.pooled, "pooled");
   ggml_set_output(g.pooled);

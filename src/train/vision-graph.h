@@ -24,9 +24,15 @@ class VisionWeights {
   const model::VisionConfig& config() const { return config_; }
   const std::vector<ggml_tensor*>& tensors() const { return tensors_.all(); }  // file order
   ggml_tensor* find(const std::string& name) const;  // throws naming the tensor
-  // The tensors the encoder runs: patch and position embeddings and the feature layers' blocks
-  // (a stored layer past feature_layer is not), then the projector.
+  // Whether a tensor name is a vision file's ("v." tower, "mm." projector).
+  static bool holds(const std::string& name);
+  // The tower tensors the encoder runs: patch and position embeddings and the feature layers'
+  // blocks (a stored layer past feature_layer is not).
   std::vector<ggml_tensor*> tower() const;
+  // The blocks of feature layers first..feature_layer-1.
+  std::vector<ggml_tensor*> layers(uint32_t first) const;
+  // layers(first), then the projector: what trains with the LLM from layer `first` on.
+  std::vector<ggml_tensor*> end_from(uint32_t first) const;
   std::vector<ggml_tensor*> projector() const;
 
  private:
@@ -57,6 +63,10 @@ class LabelHeads {
 // convolution's columns: [3 p p, grid^2] with column t = row * grid + col holding
 // (channel, kernel row, kernel column), the order of ggml_im2col and of the kernel's flattening.
 std::vector<float> cut_patches(const std::vector<float>& planes, const model::VisionConfig& config);
+
+// Tower block `layer` (pre-LayerNorm attention, then the MLP) on x [width, patches, frames].
+ggml_tensor* tower_layer(ggml_context* ctx, const VisionWeights& weights, uint32_t layer,
+                         ggml_tensor* x);
 
 struct VisionGraph {
   ggml_context* ctx = nullptr;

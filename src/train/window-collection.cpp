@@ -9,7 +9,7 @@ CollectionStats collect_windows(const std::vector<eval::Episode>& episodes, Visi
                                 const WindowSequenceBuilder& builder,
                                 const eval::EvalOptions& rollout, const std::string& label,
                                 bool progress, std::vector<TrainingSequence>* out) {
-  RolloutRecorder recorder(vision, student, builder.options(), expert, builder.tower_features());
+  RolloutRecorder recorder(vision, student, builder.options(), expert, builder.features_layer());
   CollectionStats stats;
   eval::ProgressBar bar(static_cast<int>(episodes.size()), 0, progress, label);
   for (const auto& episode : episodes) {

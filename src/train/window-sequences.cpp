@@ -60,13 +60,13 @@ class RowSources {
 }  // namespace
 
 WindowSequenceBuilder::WindowSequenceBuilder(const LanguageModel& llm, const DriverOptions& options,
-                                             int tokens_per_frame, bool tower_features)
+                                             int tokens_per_frame, int features_layer)
     : llm_(llm),
       options_(options),
       decoder_(llm, true, options.min_chunk_actions, options.max_chunk_actions),
       tokens_per_frame_(tokens_per_frame),
       grid_(prune::token_grid(tokens_per_frame)),
-      tower_features_(tower_features) {}
+      features_layer_(features_layer) {}
 
 int32_t WindowSequenceBuilder::action_token(Action action) const {
   return decoder_.chunk_tokens({action}).front();
@@ -99,12 +99,13 @@ TrainingSequence WindowSequenceBuilder::frame_turn(
     std::vector<float> embedding, Action action,
     std::shared_ptr<const std::vector<float>> features) const {
   TrainingSequence seq;
-  if (tower_features_) {
+  if (tower_features()) {
     if (!features)
       throw Error(
           "train: a single-frame turn without the frame's tower features, which the "
           "projector's training needs");
     RowSources(seq, tokens_per_frame_).add_frame(features);
+    seq.frames_layer = features_layer_;
   }
   append_segments(
       seq, driver::later_turn(std::move(embedding), false, driver::streamvln_image_phrases()[0]));
@@ -119,6 +120,11 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
   const std::string phrase = driver::streamvln_image_phrases()[0];
   const size_t dim = static_cast<size_t>(llm_.embedding_dim());
   const auto& steps = episode.steps;
+  if (tower_features() && episode.features_layer != features_layer_)
+    throw Error("train: episode " + std::to_string(episode.episode_id) +
+                " holds the hidden states entering tower layer " +
+                std::to_string(episode.features_layer) + ", expected layer " +
+                std::to_string(features_layer_) + " (-1: none recorded)");
   std::vector<TrainingSequence> windows;
   bool open = false, pending_end = false;
   int32_t previous_action = -1;  // the last action token in the open window's context
@@ -168,20 +174,20 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
             const size_t token = static_cast<size_t>(row % tokens_per_frame_);
             const auto first = embeddings[f]->begin() + static_cast<std::ptrdiff_t>(token * dim);
             block.insert(block.end(), first, first + static_cast<std::ptrdiff_t>(dim));
-            if (tower_features_)
+            if (tower_features())
               sources.add(features_at(episode, memory_at[f]), static_cast<int>(token));
           }
           memory.push_back(std::move(block));
         }
       }
-      if (tower_features_) sources.add_frame(features_at(episode, t));
+      if (tower_features()) sources.add_frame(features_at(episode, t));
       pending_end = false;
       previous_action = -1;
       add_segments(driver::window_first_turn(episode.instruction, t > 0, memory,
                                              embedding_at(episode, t), false, phrase));
       open = true;
     } else {
-      if (tower_features_)
+      if (tower_features())
         RowSources(windows.back(), tokens_per_frame_).add_frame(features_at(episode, t));
       add_segments(driver::later_turn(embedding_at(episode, t), false, phrase));
     }
@@ -201,6 +207,8 @@ std::vector<TrainingSequence> WindowSequenceBuilder::build(const RecordedEpisode
       label_next(seq, decoder_.end_token(), false);
     pending_end = true;
   }
+  if (tower_features())
+    for (TrainingSequence& w : windows) w.frames_layer = features_layer_;
   return windows;
 }
 

@@ -33,14 +33,17 @@ class GgmlVisionEncoder final : public VisionEncoder {
   int tokens_per_frame() const override { return static_cast<int>(config_.tokens_per_frame()); }
   int embedding_dim() const override { return static_cast<int>(config_.projection_dim); }
   int tower_width() const override { return static_cast<int>(config_.width); }
+  int feature_layer() const override { return static_cast<int>(config_.feature_layer); }
   std::vector<float> encode(const Image& image, VisionTiming* timing,
-                            std::vector<float>* tower_mean,
-                            std::vector<float>* tower_features) override;
+                            std::vector<float>* tower_mean, std::vector<float>* tower_features,
+                            int features_layer) override;
 
  private:
   void load_weights(const model::GgufFile& file);
+  void release_graph();
   void release();
-  void build_graph();
+  // The graph whose tower_features_ is the hidden state entering layer `features_layer`.
+  void build_graph(uint32_t features_layer);
   ggml_tensor* gelu(ggml_context* ctx, ggml_tensor* x, const std::string& form) const;
   ggml_tensor* layer_norm(ggml_context* ctx, ggml_tensor* x, ggml_tensor* w, ggml_tensor* b) const;
 
@@ -56,6 +59,7 @@ class GgmlVisionEncoder final : public VisionEncoder {
   ggml_tensor* output_ = nullptr;
   ggml_tensor* tower_mean_ = nullptr;
   ggml_tensor* tower_features_ = nullptr;
+  uint32_t features_layer_ = 0;  // whose input tower_features_ is
 
   ggml_tensor *patch_w_ = nullptr, *patch_b_ = nullptr, *position_ = nullptr;
   ggml_tensor *mm0_w_ = nullptr, *mm0_b_ = nullptr, *mm2_w_ = nullptr, *mm2_b_ = nullptr;
@@ -74,7 +78,7 @@ GgmlVisionEncoder::GgmlVisionEncoder(const std::string& path, const RuntimeOptio
   if (ggml_backend_is_cpu(backend_)) ggml_backend_cpu_set_n_threads(backend_, threads_);
   try {
     load_weights(file);
-    build_graph();
+    build_graph(config_.feature_layer);
   } catch (...) {
     release();  // a throwing constructor runs no destructor
     throw;
@@ -85,14 +89,19 @@ GgmlVisionEncoder::~GgmlVisionEncoder() {
   release();
 }
 
-void GgmlVisionEncoder::release() {
+void GgmlVisionEncoder::release_graph() {
   if (allocator_) ggml_gallocr_free(allocator_);
   if (graph_ctx_) ggml_free(graph_ctx_);
+  allocator_ = nullptr;
+  graph_ctx_ = nullptr;
+  graph_ = nullptr;
+}
+
+void GgmlVisionEncoder::release() {
+  release_graph();
   if (weights_buffer_) ggml_backend_buffer_free(weights_buffer_);
   if (weights_ctx_) ggml_free(weights_ctx_);
   if (backend_) ggml_backend_free(backend_);
-  allocator_ = nullptr;
-  graph_ctx_ = nullptr;
   weights_buffer_ = nullptr;
   weights_ctx_ = nullptr;
   backend_ = nullptr;
@@ -169,7 +178,7 @@ ggml_tensor* GgmlVisionEncoder::gelu(ggml_context* ctx, ggml_tensor* x,
   return ggml_mul(ctx, x, ggml_scale_bias(ctx, t, 0.5f, 0.5f));
 }
 
-void GgmlVisionEncoder::build_graph() {
+void GgmlVisionEncoder::build_graph(uint32_t features_layer) {
   const size_t nodes = 64 + 40 * layers_.size();
   ggml_init_params params = {
       ggml_tensor_overhead() * nodes + ggml_graph_overhead_custom(nodes, false), nullptr, true};
@@ -189,7 +198,15 @@ void GgmlVisionEncoder::build_graph() {
                f32(ctx, ggml_reshape_2d(ctx, position_, width, tokens)));
 
   const float scale = 1.0f / std::sqrt(static_cast<float>(head_dim));
-  for (const Layer& l : layers_) {
+  features_layer_ = features_layer;
+  for (size_t layer = 0; layer <= layers_.size(); ++layer) {
+    if (layer == features_layer) {
+      tower_features_ = x;  // [width, patches]; an output, so the allocator keeps it
+      ggml_set_name(tower_features_, "tower_features");
+      ggml_set_output(tower_features_);
+    }
+    if (layer == layers_.size()) break;
+    const Layer& l = layers_[layer];
     ggml_tensor* h = layer_norm(ctx, x, l.ln1_w, l.ln1_b);
     ggml_tensor* q = ggml_add(ctx, ggml_mul_mat(ctx, l.q_w, h), f32(ctx, l.q_b));
     ggml_tensor* k = ggml_add(ctx, ggml_mul_mat(ctx, l.k_w, h), f32(ctx, l.k_b));
@@ -209,9 +226,6 @@ void GgmlVisionEncoder::build_graph() {
              config_.tower_gelu);
     x = ggml_add(ctx, x, ggml_add(ctx, ggml_mul_mat(ctx, l.down_w, h), f32(ctx, l.down_b)));
   }
-  tower_features_ = x;  // [width, patches]; an output, so the allocator keeps it
-  ggml_set_name(tower_features_, "tower_features");
-  ggml_set_output(tower_features_);
   // What a stop head reads of the frame: the tower's output averaged over patches.
   tower_mean_ = ggml_mean(ctx, ggml_cont(ctx, ggml_transpose(ctx, x)));  // [1, width]
   ggml_set_name(tower_mean_, "tower_mean");
@@ -228,13 +242,28 @@ void GgmlVisionEncoder::build_graph() {
   ggml_build_forward_expand(graph_, output_);
   ggml_build_forward_expand(graph_, tower_mean_);
   allocator_ = ggml_gallocr_new(ggml_backend_get_default_buffer_type(backend_));
-  if (!ggml_gallocr_alloc_graph(allocator_, graph_))
+  if (!ggml_gallocr_alloc_graph(allocator_, graph_)) {
+    release_graph();  // no half-built graph is ever run: the next call builds again
     throw Error("vision: cannot allocate the compute graph");
+  }
 }
 
 std::vector<float> GgmlVisionEncoder::encode(const Image& image, VisionTiming* timing,
                                              std::vector<float>* tower_mean,
-                                             std::vector<float>* tower_features) {
+                                             std::vector<float>* tower_features,
+                                             int features_layer) {
+  if (features_layer < -1 || features_layer > static_cast<int>(config_.feature_layer))
+    throw Error("vision: features_layer " + std::to_string(features_layer) +
+                " is outside the tower (0.." + std::to_string(config_.feature_layer) +
+                ", or -1 for its output)");
+  // Any graph serves a call that asks for no hidden state.
+  const uint32_t layer = !tower_features      ? (graph_ ? features_layer_ : config_.feature_layer)
+                         : features_layer < 0 ? config_.feature_layer
+                                              : static_cast<uint32_t>(features_layer);
+  if (!graph_ || layer != features_layer_) {
+    release_graph();
+    build_graph(layer);
+  }
   auto start = Clock::now();
   const auto planes = preprocess_image(image, image_size(), config_.image_mean, config_.image_std);
   ggml_backend_tensor_set(input_, planes.data(), 0, planes.size() * sizeof(float));

@@ -57,14 +57,13 @@ Models tiny_models(int tap_layer) {
   return {VisionEncoder::load(files.vision_path), LanguageModel::load(files.llm_path, options)};
 }
 
-// `pause_before_window` leaves the pipelined strategy's worker that long before each window
-// start, as a robot's last chunk of a window would.
-std::vector<StepResult> drive(Driver& driver, int steps,
-                              std::chrono::milliseconds pause_before_window = {}) {
+// `finish_background` lets the pipelined strategy's worker finish before each step, as behind
+// chunks that take the robot long enough.
+std::vector<StepResult> drive(Driver& driver, int steps, bool finish_background = false) {
   driver.reset("Walk past the sofa, turn left at the kitchen and stop by the fridge.");
   std::vector<StepResult> results;
   for (int t = 0; t < steps; ++t) {
-    if (t % 32 == 0) std::this_thread::sleep_for(pause_before_window);
+    if (finish_background) driver.finish_background();
     results.push_back(driver.step(observation_at(t)));
   }
   return results;
@@ -193,17 +192,22 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
   // frames) prefilled, so the call appends only the turn.
   options.strategy = DriverOptions::Strategy::Pipelined;
   auto pipelined = Driver::create(*models.vision, *models.llm, options);
-  const auto overlapped = drive(*pipelined, 100, std::chrono::milliseconds(300));
-  int prefilled_ahead = 0;
+  const auto overlapped = drive(*pipelined, 100, /*finish_background=*/true);
+  int window_starts = 0, prefilled_ahead = 0;
   for (size_t t = 0; t < expected.size(); ++t) {
     ASSERT_EQ(overlapped[t].action, expected[t].action) << "step " << t;
     EXPECT_EQ(overlapped[t].text, expected[t].text) << "step " << t;
     EXPECT_EQ(overlapped[t].features, expected[t].features) << "step " << t;
     if (!expected[t].window_start) continue;
     EXPECT_EQ(overlapped[t].prune.tokens_kept, expected[t].prune.tokens_kept) << "step " << t;
+    ++window_starts;
     prefilled_ahead += overlapped[t].prefill_tokens < actual[t].prefill_tokens;
   }
-  EXPECT_GE(prefilled_ahead, 3) << "window starts whose prefix the worker had prefilled";
+  EXPECT_EQ(prefilled_ahead, window_starts)
+      << "window starts whose prefix the worker had prefilled";
+  // The next window's memory rows, built in the background, count in the driver's memory.
+  pipelined->finish_background();
+  EXPECT_GT(pipelined->memory().prefix_rows_bytes, 0u);
   std::set<Action> seen;
   for (const auto& r : expected) seen.insert(r.action);
   EXPECT_GE(seen.size(), 2u) << "the constrained tiny model should produce varied actions";
@@ -212,9 +216,9 @@ TEST(Driver, FastAndFaithfulAgreeAcrossWindows) {
 // The next window's prefix goes in the faithful strategy's forward passes on a sequence of its
 // own, and a call interrupts background work and does the rest itself, so how much the worker
 // did before the call, and when, changes no value: with the guard off, a run where the worker
-// has no time and runs where it has plenty (a window's last chunk or every step) give the same
-// margins and tapped features to the bit. Chunks of 1..4 leave memory frames that are no
-// call's, encoded in the background.
+// has no time (paused throughout), one where it finishes before each step and one where it has
+// 20 ms at every step give the same margins and tapped features to the bit.
+// Chunks of 1..4 leave memory frames that are no call's, encoded in the background.
 TEST(Driver, PipelinedValuesDoNotDependOnTiming) {
   auto models = tiny_models(/*tap_layer=*/3);
   DriverOptions options;
@@ -223,8 +227,10 @@ TEST(Driver, PipelinedValuesDoNotDependOnTiming) {
   options.redo_margin = 0;
   options.strategy = DriverOptions::Strategy::Pipelined;
   auto driver = Driver::create(*models.vision, *models.llm, options);
+  driver->pause_background();  // every call does all of its work itself
   const auto rushed = drive(*driver, 100);
-  const auto paced = drive(*driver, 100, std::chrono::milliseconds(300));
+  driver->resume_background();
+  const auto paced = drive(*driver, 100, /*finish_background=*/true);
   const auto leisurely = [&] {
     driver->reset("Walk past the sofa, turn left at the kitchen and stop by the fridge.");
     std::vector<StepResult> results;
@@ -245,14 +251,13 @@ TEST(Driver, PipelinedValuesDoNotDependOnTiming) {
       EXPECT_EQ(b.decision_margin, a.decision_margin) << "step " << t;
       EXPECT_EQ(b.features, a.features) << "step " << t;
       EXPECT_EQ(b.prune.tokens_kept, a.prune.tokens_kept) << "step " << t;
-      if (!a.window_start || t == 0) continue;
+      if (run != &paced || !a.window_start || t == 0) continue;
       ++windows;
       prefilled += b.prefill_tokens < a.prefill_tokens;
     }
   }
-  EXPECT_GE(windows, 4);
-  EXPECT_GE(prefilled, 3)
-      << "memory windows whose prefix the worker had appended, at least in part";
+  EXPECT_EQ(windows, 3);
+  EXPECT_EQ(prefilled, windows) << "memory windows whose prefix the worker had appended";
 
   DriverOptions one_sequence;
   one_sequence.strategy = DriverOptions::Strategy::Pipelined;

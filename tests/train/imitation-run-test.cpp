@@ -250,17 +250,25 @@ TEST(ImitationRun, BadInputNamesTheProblem) {
   o.expert_noise = 0;
   o.expert_tolerance = 0.25;
   expect_refused(o, "--expert-tolerance");
+  o.expert_tolerance = 0.75;
+  o.train_tower_layers = 1;
+  expect_refused(o, "--train-tower-layers 1 needs --train-projector");
+  o.train_projector = true;
+  o.train_tower_layers = 3;
+  expect_refused(o, "--train-tower-layers 3, expected 0..2");
 }
 
-// --train-projector: each round writes its vision file (the projector trained, the tower
-// as it was), the next round's driver and the round's evaluation run it, the trained pair is the
-// last round's; a resume without the flag is refused by the checkpoint.
+// --train-projector --train-tower-layers 1: each round writes its vision file (the projector
+// and the tower's last layer trained, the rest of the tower as it was), the next round's driver
+// and the round's evaluation run it, the trained pair is the last round's; a rerun with other
+// settings is refused, and so is the checkpoint by a trainer that keeps the rows fixed.
 TEST(ImitationRun, TrainsTheProjectorAndShipsTheRoundsVisionFile) {
   const RunFiles f = run_files();
   const std::string out = test::scratch_dir("imitation-projector");
   fs::remove_all(out);
   auto o = small_run(f, out);
   o.train_projector = true;
+  o.train_tower_layers = 1;
   o.free_space_poses = 1;
   ASSERT_EQ(train::run_imitation(o), 0);
   for (const char* name : {"round-0/vision.gguf", "round-1/vision.gguf", "vision.gguf"})
@@ -276,13 +284,17 @@ TEST(ImitationRun, TrainsTheProjectorAndShipsTheRoundsVisionFile) {
   };
   EXPECT_EQ(tensor_bytes(trained, "v.blk.0.attn_q.weight"),
             tensor_bytes(initial, "v.blk.0.attn_q.weight"));
+  EXPECT_NE(tensor_bytes(trained, "v.blk.1.attn_q.weight"),
+            tensor_bytes(initial, "v.blk.1.attn_q.weight"));
   EXPECT_NE(tensor_bytes(trained, "mm.0.weight"), tensor_bytes(initial, "mm.0.weight"));
   const auto recipe = nlohmann::json::parse(read_file(out + "/recipe.json"));
   EXPECT_EQ(recipe.at("invocations").back().at("train_projector"), true);
+  EXPECT_EQ(recipe.at("invocations").back().at("train_tower_layers"), 1);
 
   // Asked again without the flag, finished or for one more round: refused, the pair kept.
   const std::string pair = read_file(out + "/vision.gguf") + read_file(out + "/llm.gguf");
   o.train_projector = false;
+  o.train_tower_layers = 0;
   for (int rounds : {2, 3}) {
     o.rounds = rounds;
     try {
@@ -295,6 +307,17 @@ TEST(ImitationRun, TrainsTheProjectorAndShipsTheRoundsVisionFile) {
           << e.what();
     }
   }
+  o.train_projector = true;
+  o.train_tower_layers = 0;
+  o.rounds = 2;
+  try {
+    train::run_imitation(o);
+    ADD_FAILURE() << "expected an error, --train-tower-layers 0";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("was trained with --train-tower-layers 1"),
+              std::string::npos)
+        << e.what();
+  }
   EXPECT_TRUE(read_file(out + "/vision.gguf") + read_file(out + "/llm.gguf") == pair);
   // The checkpoint says so too, to a trainer that keeps the rows fixed.
   train::TrainerOptions frozen;
@@ -304,6 +327,7 @@ TEST(ImitationRun, TrainsTheProjectorAndShipsTheRoundsVisionFile) {
         ->load_checkpoint(out + "/checkpoint.gguf");
     ADD_FAILURE() << "expected an error";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("trains the projector"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("which this trainer does not train"), std::string::npos)
+        << e.what();
   }
 }

@@ -26,6 +26,41 @@ TEST(VisionEncoder, EncodesAnySizeDeterministically) {
   EXPECT_NE(encoder->encode(other), a);
 }
 
+// The hidden state entering each tower layer (Hugging Face's hidden_states[L]): the tower's
+// output by default, each layer's on request (the graph rebuilt when the layer changes, the
+// rows unchanged), and its mean over patches is tower_mean at the feature layer.
+TEST(VisionEncoder, ReturnsTheHiddenStateEnteringAnyTowerLayer) {
+  const auto files = test::tiny_backbone();
+  auto encoder = VisionEncoder::load(files.vision_path);
+  ASSERT_EQ(encoder->feature_layer(), 2);
+  Image image{31, 17, std::vector<uint8_t>(31 * 17 * 3)};
+  for (size_t i = 0; i < image.rgb.size(); ++i) image.rgb[i] = static_cast<uint8_t>(i * 29);
+  std::vector<float> mean, output;
+  const auto rows = encoder->encode(image, nullptr, &mean, &output);
+  const size_t patches = 8 * 8, width = static_cast<size_t>(encoder->tower_width());
+  ASSERT_EQ(output.size(), patches * width);
+  for (size_t c = 0; c < width; ++c) {
+    double sum = 0;
+    for (size_t p = 0; p < patches; ++p) sum += output[p * width + c];
+    EXPECT_NEAR(sum / patches, mean[c], 1e-4 * (1.0 + std::fabs(mean[c]))) << "channel " << c;
+  }
+  std::vector<std::vector<float>> states(3);
+  for (int layer : {0, 1, 2, 1}) {
+    EXPECT_EQ(encoder->encode(image, nullptr, nullptr, &states[static_cast<size_t>(layer)], layer),
+              rows)
+        << "layer " << layer;
+    ASSERT_EQ(states[static_cast<size_t>(layer)].size(), patches * width);
+  }
+  EXPECT_EQ(states[2], output);
+  EXPECT_NE(states[0], states[1]);
+  EXPECT_NE(states[1], states[2]);
+  std::vector<float> again;
+  encoder->encode(image, nullptr, nullptr, &again, 0);
+  EXPECT_EQ(again, states[0]);
+  for (int bad : {-2, 3})
+    EXPECT_THROW(encoder->encode(image, nullptr, nullptr, &again, bad), Error);
+}
+
 TEST(VisionEncoder, RejectsZeroSizedImagesAndWrongFiles) {
   const auto files = test::tiny_backbone();
   auto encoder = VisionEncoder::load(files.vision_path);
