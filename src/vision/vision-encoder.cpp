@@ -256,10 +256,9 @@ std::vector<float> GgmlVisionEncoder::encode(const Image& image, VisionTiming* t
     throw Error("vision: features_layer " + std::to_string(features_layer) +
                 " is outside the tower (0.." + std::to_string(config_.feature_layer) +
                 ", or -1 for its output)");
-  // Any graph serves a call that asks for no hidden state.
-  const uint32_t layer = !tower_features      ? (graph_ ? features_layer_ : config_.feature_layer)
-                         : features_layer < 0 ? config_.feature_layer
-                                              : static_cast<uint32_t>(features_layer);
+  uint32_t layer = features_layer_;  // any graph serves a call that asks for no hidden state
+  if (tower_features)
+    layer = features_layer < 0 ? config_.feature_layer : static_cast<uint32_t>(features_layer);
   if (!graph_ || layer != features_layer_) {
     release_graph();
     build_graph(layer);

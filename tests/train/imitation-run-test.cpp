@@ -63,6 +63,16 @@ std::vector<std::string> lines(const std::string& path) {
   return out;
 }
 
+// Each refusal names what it refuses.
+void expect_refused(const train::ImitationRunOptions& o, const std::string& named) {
+  try {
+    train::run_imitation(o);
+    ADD_FAILURE() << "expected an error naming " << named;
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 
 TEST(ImitationRun, WritesTheTrainedPairCurvesAndResumes) {
@@ -214,15 +224,6 @@ TEST(ImitationRun, AResumeThatCollectsOtherDataIsRefused) {
 
 TEST(ImitationRun, BadInputNamesTheProblem) {
   const RunFiles f = run_files();
-  // Each refusal names what it refuses.
-  auto expect_refused = [](const train::ImitationRunOptions& o, const std::string& named) {
-    try {
-      train::run_imitation(o);
-      ADD_FAILURE() << "expected an error naming " << named;
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(named), std::string::npos) << e.what();
-    }
-  };
   auto o = small_run(f, test::scratch_dir("imitation-bad"));
   o.episodes_path = f.train + ".missing";
   expect_refused(o, ".missing");
@@ -297,27 +298,12 @@ TEST(ImitationRun, TrainsTheProjectorAndShipsTheRoundsVisionFile) {
   o.train_tower_layers = 0;
   for (int rounds : {2, 3}) {
     o.rounds = rounds;
-    try {
-      train::run_imitation(o);
-      ADD_FAILURE() << "expected an error, --rounds " << rounds;
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("recipe.json: the run in " + out +
-                                           " was trained with --train-projector"),
-                std::string::npos)
-          << e.what();
-    }
+    expect_refused(o, "recipe.json: the run in " + out + " was trained with --train-projector");
   }
   o.train_projector = true;
   o.train_tower_layers = 0;
   o.rounds = 2;
-  try {
-    train::run_imitation(o);
-    ADD_FAILURE() << "expected an error, --train-tower-layers 0";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("was trained with --train-tower-layers 1"),
-              std::string::npos)
-        << e.what();
-  }
+  expect_refused(o, "was trained with --train-tower-layers 1");
   EXPECT_TRUE(read_file(out + "/vision.gguf") + read_file(out + "/llm.gguf") == pair);
   // The checkpoint says so too, to a trainer that keeps the rows fixed.
   train::TrainerOptions frozen;
