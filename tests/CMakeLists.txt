@@ -17,7 +17,7 @@ endfunction()
 # for /usr/bin/python3 only.
 set(EDGEVLN_REFERENCE_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch, numpy and PIL")
 
-foreach(domain common model vision llm driver prune stop sim eval telemetry bench quant convert serve train report cli parity install slurm regression)
+foreach(domain common model vision llm driver prune stop sim eval telemetry bench quant convert serve train report cli parity install slurm regression arm)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${domain}/CMakeLists.txt)
     add_subdirectory(${domain})
   endif()

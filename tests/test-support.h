@@ -9,6 +9,7 @@
 #include <string>
 
 #include "eval/episode-generator.h"
+#include "ggml-cpu.h"
 #include "model/synth.h"
 
 namespace edgevln::test {
@@ -28,6 +29,14 @@ inline std::string error_of(const std::function<void()>& f) {
     return e.what();
   }
   return "(no error)";
+}
+
+// How much larger than F16 storage alone the error of ggml's CPU F16 matrix products is on this
+// CPU: they round their inputs to F16 everywhere, and where ggml uses FP16 vector arithmetic
+// (aarch64 with +fp16, the Orin's Cortex-A78AE: ggml_cpu_has_fp16_va) they also accumulate in
+// F16 (measured under emulation: docs/results.md, "Other machines").
+inline double f16_product_error_scale() {
+  return ggml_cpu_has_fp16_va() ? 4.0 : 1.0;
 }
 
 // The Qwen2 tokenizer GGUF that synth and convert copy (llama.cpp's models/ggml-vocab-qwen2.gguf,

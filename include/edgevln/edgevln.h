@@ -71,7 +71,7 @@ struct Observation {
 
 // Runtime placement shared by the two models.
 struct RuntimeOptions {
-  int threads = 0;          // 0 = all hardware threads
+  int threads = 0;          // 0 = every CPU this process may run on (its affinity mask)
   int gpu_layers = 0;       // LLM layers offloaded to a GPU backend (when built with one)
   bool vision_gpu = false;  // run the vision tower on the GPU backend (when built with one)
   // CPU: let llama.cpp repack the weights it has faster kernels for (Q4_0, IQ4_NL, ...) into a

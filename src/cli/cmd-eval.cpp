@@ -58,8 +58,12 @@ void add_eval_commands(CLI::App& app) {
                              sim::FollowerConfig::kMaxToleranceTurns))
           ->capture_default_str();
   v->add_flag("--maps", options->write_maps, "write a top-down map PNG per episode");
+  auto write_steps = std::make_shared<bool>(false);
+  v->add_flag("--steps", *write_steps,
+              "--agent driver: write steps/<episode_id>.jsonl, each step as `run --out` writes it "
+              "(chunks, decision margins, timings)");
   add_camera_options(v, options->camera);
-  v->callback([options, shard, model, follower, tolerance] {
+  v->callback([options, shard, model, follower, tolerance, write_steps] {
     apply_shard_options(*shard, options.get());
     if (options->agent_name != "driver" && options->agent_name != "expert" &&
         options->agent_name != "random" && options->agent_name != "forward")
@@ -69,6 +73,8 @@ void add_eval_commands(CLI::App& app) {
       throw Error("--expert-tolerance applies to --agent expert only, not " + options->agent_name);
     if (options->agent_name != "driver" && !model->stop_head.empty())
       throw Error("--stop-head: only --agent driver runs a stop head, not " + options->agent_name);
+    if (options->agent_name != "driver" && *write_steps)
+      throw Error("--steps: only --agent driver has steps to write, not " + options->agent_name);
     if (options->agent_name != "driver") {
       g_exit_status = eval::run_eval_command(
           *options, eval::baseline_agent_factory(options->agent_name, options->seed, *follower));
@@ -80,7 +86,7 @@ void add_eval_commands(CLI::App& app) {
     std::fprintf(stderr, "decoding: %s\nstop head: %s\n",
                  decoding_summary(backbone.driver->options()).c_str(),
                  stop_head_summary(backbone.stop_head.get(), backbone.driver->options()).c_str());
-    run_driver_eval(*options, *backbone.driver);
+    run_driver_eval(*options, *backbone.driver, *write_steps);
     g_exit_status = 0;
   });
 

@@ -6,6 +6,7 @@
 #include "bench/measurement.h"
 #include "bench/replay.h"
 #include "common/atomic-file.h"
+#include "driver/step-json.h"
 #include "eval/driver-agent.h"
 #include "telemetry/phase-stats.h"
 
@@ -31,12 +32,21 @@ void print_latency(const telemetry::LatencySummary& s) {
 
 }  // namespace
 
-eval::EvalSummary run_driver_eval(const eval::EvalOptions& options, Driver& driver) {
+eval::EvalSummary run_driver_eval(eval::EvalOptions options, Driver& driver, bool write_steps) {
   telemetry::PhaseAggregator latency;
+  std::string step_lines;
+  if (write_steps) {
+    options.episode_finished = [&step_lines, &options](const eval::Episode& episode) {
+      make_directories(options.out_dir + "/steps");
+      write_file_atomic(options.out_dir + "/steps/" + std::to_string(episode.episode_id) + ".jsonl",
+                        step_lines);
+      step_lines.clear();
+    };
+  }
   const eval::EvalSummary summary = eval::run_eval(
-      options,
-      eval::driver_agent_factory(driver, [&latency](const eval::Episode&, const StepResult& s) {
+      options, eval::driver_agent_factory(driver, [&](const eval::Episode&, const StepResult& s) {
         latency.add(bench::step_record(s));
+        if (write_steps) step_lines += driver::step_json(s).dump() + "\n";
       }));
   eval::print_summary_table(stdout, summary);
   if (!latency.records().empty()) {

@@ -219,8 +219,8 @@ EvalSummary run_eval(const EvalOptions& o, const AgentFactory& make_agent) {
     if (done.count(ep.episode_id)) continue;
     if (!agent) agent = make_agent();
     const EpisodeRun run = run_episode(ep, gt_locations_of(ep, gt), *agent, o);
-    // The map before the result line: a resume skips an episode whose line landed, so a map
-    // written after it would be lost to a kill between the two.
+    // The map (and the hook's files) before the result line: a resume skips an episode whose
+    // line landed, so what is written after it would be lost to a kill between the two.
     if (o.write_maps) {
       const auto scene = sim::load_scene(ep.scene_id);
       sim::MapPaths paths;
@@ -231,6 +231,7 @@ EvalSummary run_eval(const EvalOptions& o, const AgentFactory& make_agent) {
       sim::write_top_down_map(o.out_dir + "/maps/" + std::to_string(ep.episode_id) + ".png",
                               scene->house, paths);
     }
+    if (o.episode_finished) o.episode_finished(ep);
     append_result_line(results_path, run.result);
     done.insert(ep.episode_id);
     results.push_back(run.result);

@@ -4,13 +4,14 @@
 // Output directory: results.jsonl, summary.json and run.json, or with --shard i/N
 // results-shard-i-of-N.jsonl, summary-shard-i-of-N.json and run-shard-i-of-N.json (so shards
 // may share a directory); maps/<episode_id>.png with --maps. (The CLI's driver runs add
-// latency{-shard-i-of-N}.json: cli/driver-eval.h.)
+// latency{-shard-i-of-N}.json and, with --steps, steps/<episode_id>.jsonl: cli/driver-eval.h.)
 // Resumable: every line is appended and fsynced when its episode ends; a rerun with the same
 // arguments reads the completed episode ids back (a truncated last line from a killed run is
 // cut off) and runs only the rest. Which episodes a shard holds: eval/shard.h.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -42,6 +43,9 @@ struct EvalOptions {
   // What else identifies the agent (the driver's files, stop head and trigger): part of the
   // run record a resumed run must match. Null: nothing more.
   nlohmann::json agent_config;
+  // Called when an episode has ended and before its result line is appended: what it writes
+  // for the episode survives a kill, since a resume reruns every episode without a line.
+  std::function<void(const Episode&)> episode_finished;
 };
 
 // Factory for "expert" (with `expert`'s settings) | "random" (seeded with `seed`) | "forward".

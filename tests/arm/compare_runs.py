@@ -3,11 +3,12 @@
 
 Each of X86_DIR and ARM_DIR holds bench-episode.jsonl (`edgevln run --out`: one line per step
 with its action and, for a model call, its decision margin) and, optionally, eval/results.jsonl
-(`edgevln eval`: one line per episode with its action string). bench/gpu-check.sh uses it for
-the GPU backend against the CPU one.
+(`edgevln eval`: one line per episode with its action string) with eval/steps/<id>.jsonl
+(`eval --steps`: the episode's steps as `run --out` writes them). bench/gpu-check.sh uses it
+for the GPU backend against the CPU one.
 
 Exit status 1 when the bench episode's actions differ or a decision margin there moves by more
-than --margin-bound (0.1 logits: about twice the largest difference measured between x86 and
+than --margin-bound (0.1 logits: about three times the largest difference measured between x86 and
 emulated aarch64, docs/results.md). The procedural episodes are reported, not gated: an
 episode's closest decision can sit below that bound, and one differing action changes every
 later frame. Prints the figures and exits 1
@@ -64,6 +65,23 @@ def compare_replay(x86, arm, margin_bound):
     return same == len(a) and within
 
 
+def read_steps(x86, arm, episode):
+    """(step, margin, margin) of each model call both machines logged for the episode, in step
+    order, while their calls coincide; [] without both steps files."""
+    paths = [d / "eval" / "steps" / f"{episode}.jsonl" for d in (x86, arm)]
+    if not all(p.exists() for p in paths):
+        return []
+    logs = [[s for s in read_lines(p) if s.get("generated")] for p in paths]
+    calls = []
+    for sa, sb in zip(*logs):
+        if sa["step"] != sb["step"]:
+            break
+        ma, mb = sa.get("decision_margin"), sb.get("decision_margin")
+        if ma is not None and mb is not None:
+            calls.append((sa["step"], ma, mb))
+    return calls
+
+
 def compare_eval(x86, arm):
     def by_id(path):
         return {r["episode_id"]: r for r in read_lines(path)}
@@ -77,10 +95,27 @@ def compare_eval(x86, arm):
         return False
     parted = [i for i in a if a[i]["actions"] != b[i]["actions"]]
     print(f"val_unseen episodes: actions equal on {len(a) - len(parted)} of {len(a)}")
-    for i in parted:
+    margin_moves = []
+    for i in sorted(a):
         xa, xb = a[i]["actions"], b[i]["actions"]
         at = next((k for k in range(min(len(xa), len(xb))) if xa[k] != xb[k]), min(len(xa), len(xb)))
-        print(f"  episode {i}: first differs at step {at} ({len(xa)} vs {len(xb)} steps)")
+        steps = read_steps(x86, arm, i)
+        if steps:
+            margin_moves += [(abs(ma - mb), i, step) for step, ma, mb in steps if step <= at]
+        if i not in parted:
+            continue
+        line = f"  episode {i}: first differs at step {at} ({len(xa)} vs {len(xb)} steps)"
+        # The call whose chunk holds the parting action: the last one at or before that step
+        # (both machines made the same calls up to there).
+        call = [m for m in steps if m[0] <= at][-1:] if steps else []
+        if call:
+            step, ma, mb = call[0]
+            line += f"; its call at step {step} had margins {ma:.4g} vs {mb:.4g}"
+        print(line)
+    if margin_moves:
+        worst = max(margin_moves)
+        print(f"  decision margins of the {len(margin_moves)} calls up to each episode's parting:"
+              f" largest difference {worst[0]:.3g} (episode {worst[1]}, step {worst[2]})")
     # The same actions give the same positions; the metrics then agree to the last bits of
     # their float sums (libm and fused multiply-adds differ between the machines).
     metrics = ["success", "spl", "ndtw", "ne", "tl"]

@@ -48,8 +48,9 @@ TEST(Cli, HugeCountsAndNonRegularFilesFailCleanly) {
   const auto dir = edgevln::test::scratch_dir("cli-hostile");
   const std::string model = " --model " + files.llm_path + " --vision " + files.vision_path;
   const std::string frames = std::string(" --frames ") + EDGEVLN_BENCH_EPISODE;
-  expect_clean_failure(run("run" + model + frames + " --threads 100000"),
-                       "--threads: found 100000, expected 0 (every hardware thread) to 512");
+  expect_clean_failure(
+      run("run" + model + frames + " --threads 100000"),
+      "--threads: found 100000, expected 0 (every CPU this process may use) to 512");
   expect_clean_failure(run("run" + model + frames + " --context 1000000000"),
                        "--context 1000000000 exceeds the model's trained context, "
                        "qwen2.context_length = 32768");
@@ -115,11 +116,39 @@ TEST(Cli, DriverRunsRecordedFramesAndClosedLoop) {
   const std::string exact_steps = edgevln::read_file(dir + "/steps-exact.jsonl");
   EXPECT_EQ(std::count(exact_steps.begin(), exact_steps.end(), '\n'),
             std::count(steps.begin(), steps.end(), '\n'));
-  r = run("eval --episodes " + dir + "/ep.json.gz --agent driver" + model +
-          " --constrain --limit 1 --width 160 --height 120 --out " + dir + "/eval");
+  const std::string eval_command = "eval --episodes " + dir + "/ep.json.gz --agent driver" + model +
+                                   " --constrain --limit 1 --width 160 --height 120 " +
+                                   "--steps --out " + dir + "/eval";
+  r = run(eval_command);
   ASSERT_EQ(r.status, 0) << r.output;
-  const std::string results = edgevln::read_file(dir + "/eval/results.jsonl");
-  EXPECT_NE(results.find("\"episode_id\""), std::string::npos) << results;
+  const auto results = edgevln::eval::read_results_file(dir + "/eval/results.jsonl", false);
+  ASSERT_EQ(results.size(), 1u);
+  // --steps: the episode's driver steps, in order, one per action the evaluator recorded.
+  const std::string steps_path =
+      dir + "/eval/steps/" + std::to_string(results[0].episode_id) + ".jsonl";
+  const std::string episode_steps = edgevln::read_file(steps_path);
+  std::istringstream step_lines(episode_steps);
+  std::vector<int> stepped_actions;
+  int calls = 0, with_margin = 0;
+  for (std::string line; std::getline(step_lines, line);) {
+    const auto step = nlohmann::json::parse(line);
+    EXPECT_EQ(step["step"].get<int>(), static_cast<int>(stepped_actions.size()));
+    stepped_actions.push_back(step["action"].get<int>());
+    if (step["generated"].get<bool>()) {
+      ++calls;
+      with_margin += step.contains("decision_margin");
+    }
+  }
+  EXPECT_EQ(stepped_actions, results[0].actions);
+  EXPECT_GT(calls, 0);
+  EXPECT_EQ(with_margin, calls) << episode_steps;
+  // A resumed run skips the finished episode and leaves its steps as they were.
+  r = run(eval_command);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(edgevln::read_file(steps_path), episode_steps);
+  expect_clean_failure(
+      run("eval --episodes " + dir + "/ep.json.gz --agent forward --steps --out " + dir + "/e5"),
+      "--steps: only --agent driver has steps to write, not forward");
   expect_clean_failure(run("run" + model + " --frames " + dir + "/nowhere"),
                        "not a frame directory");
   expect_clean_failure(

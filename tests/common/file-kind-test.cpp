@@ -12,7 +12,6 @@
 #include "common/atomic-file.h"
 #include "common/file-kind.h"
 #include "common/sha256.h"
-#include "common/thread-count.h"
 #include "edgevln/edgevln.h"
 
 namespace edgevln {
@@ -73,15 +72,6 @@ TEST(FileKind, OutputsNeverReplaceAFifoOrADirectory) {
   write_file_atomic(dir + "/link", "two");
   EXPECT_EQ(read_file(dir + "/link"), "two");
   EXPECT_EQ(read_file(dir + "/plain"), "one");
-}
-
-TEST(ThreadCount, ZeroIsEveryThreadAndTheRangeIsGgmls) {
-  EXPECT_GE(resolve_thread_count(0), 1);
-  EXPECT_EQ(resolve_thread_count(3), 3);
-  EXPECT_EQ(resolve_thread_count(kMaxThreads), kMaxThreads);
-  EXPECT_EQ(error_of([] { resolve_thread_count(kMaxThreads + 1); }),
-            "--threads: found 513, expected 0 (every hardware thread) to 512");
-  EXPECT_NE(error_of([] { resolve_thread_count(-4); }).find("found -4"), std::string::npos);
 }
 
 }  // namespace

@@ -58,7 +58,10 @@ TEST(LanguageModel, GreedyGenerationIsDeterministicAndTruncationRestoresState) {
   const auto last_prompt_token = llm->tokenize(prompt.back().text).back();
   llm->append_tokens({last_prompt_token});
   const auto again_logits = llm->logits();
-  for (size_t i = 0; i < logits.size(); i += 997) EXPECT_NEAR(again_logits[i], logits[i], 1e-3f);
+  // One position alone or in the prompt's batch: the F16 products split their sums differently.
+  const double tolerance = 1e-3 * test::f16_product_error_scale();
+  for (size_t i = 0; i < logits.size(); i += 997)
+    EXPECT_NEAR(again_logits[i], logits[i], tolerance);
   EXPECT_EQ(llm->generate(6, {151645}).tokens, first.tokens);
 
   llm->truncate(0);

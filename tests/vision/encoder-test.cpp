@@ -154,7 +154,8 @@ TEST(VisionEncoder, TheLocatedTowerWritesEachRegionIntoItsOwnSlot) {
       if (own < 0 || own >= slot) {
         ASSERT_NEAR(x, 0.0f, 1e-3) << "token " << q << " writes outside its slot, dim " << i;
       } else if (own < 3) {
-        ASSERT_NEAR(x, (colour[static_cast<size_t>(own)] / 255.0f - 0.5f) / 0.5f, 5e-3)
+        ASSERT_NEAR(x, (colour[static_cast<size_t>(own)] / 255.0f - 0.5f) / 0.5f,
+                    5e-3 * test::f16_product_error_scale())
             << "token " << q << " channel " << own;
       } else if (own == slot - 1) {
         ASSERT_NEAR(x, 1.0f, 1e-3) << "token " << q << " marker";

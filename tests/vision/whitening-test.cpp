@@ -110,8 +110,9 @@ TEST(ProjectorWhitening, TheWhitenedFileEncodesWhitenedTokens) {
     }
   }
   // mm.2 is written in F32, but the original's F16 mm.2 rounded its input to F16 (ggml's F16
-  // matrix product), and the whitening's gains magnify that difference: 0.2 % of the largest.
-  EXPECT_LT(worst, 5e-3 * largest) << "largest " << largest;
+  // matrix product), and the whitening's gains magnify that difference: 0.2 % of the largest
+  // (1.4 % where F16 products also accumulate in F16).
+  EXPECT_LT(worst, 5e-3 * test::f16_product_error_scale() * largest) << "largest " << largest;
 
   ProjectorWhitening wrong = w;
   wrong.dim = static_cast<int>(dim) + 1;
