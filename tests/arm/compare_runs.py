@@ -99,17 +99,15 @@ def compare_eval(x86, arm):
     for i in sorted(a):
         xa, xb = a[i]["actions"], b[i]["actions"]
         at = next((k for k in range(min(len(xa), len(xb))) if xa[k] != xb[k]), min(len(xa), len(xb)))
-        steps = read_steps(x86, arm, i)
-        if steps:
-            margin_moves += [(abs(ma - mb), i, step) for step, ma, mb in steps if step <= at]
+        before = [call for call in read_steps(x86, arm, i) if call[0] <= at]
+        margin_moves += [(abs(ma - mb), i, step) for step, ma, mb in before]
         if i not in parted:
             continue
         line = f"  episode {i}: first differs at step {at} ({len(xa)} vs {len(xb)} steps)"
         # The call whose chunk holds the parting action: the last one at or before that step
         # (both machines made the same calls up to there).
-        call = [m for m in steps if m[0] <= at][-1:] if steps else []
-        if call:
-            step, ma, mb = call[0]
+        if before:
+            step, ma, mb = before[-1]
             line += f"; its call at step {step} had margins {ma:.4g} vs {mb:.4g}"
         print(line)
     if margin_moves:

@@ -142,9 +142,15 @@ TEST(Cli, DriverRunsRecordedFramesAndClosedLoop) {
   EXPECT_EQ(stepped_actions, results[0].actions);
   EXPECT_GT(calls, 0);
   EXPECT_EQ(with_margin, calls) << episode_steps;
-  // A resumed run skips the finished episode and leaves its steps as they were.
+  // A resumed run skips the finished episode and leaves its steps file alone: a rerun of the
+  // episode would write the same bytes, but through a new file (an atomic replace).
+  struct stat before {};
+  ASSERT_EQ(::stat(steps_path.c_str(), &before), 0);
   r = run(eval_command);
   ASSERT_EQ(r.status, 0) << r.output;
+  struct stat after {};
+  ASSERT_EQ(::stat(steps_path.c_str(), &after), 0);
+  EXPECT_EQ(after.st_ino, before.st_ino) << "the finished episode's steps were written again";
   EXPECT_EQ(edgevln::read_file(steps_path), episode_steps);
   expect_clean_failure(
       run("eval --episodes " + dir + "/ep.json.gz --agent forward --steps --out " + dir + "/e5"),
